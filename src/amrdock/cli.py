@@ -1,0 +1,170 @@
+"""``amrdock`` command line: parse, call one library function, map errors to exit codes."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from amrdock import __version__
+from amrdock.errors import AmrdockError, ConfigError
+
+__all__ = ["main"]
+
+EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+
+def _add_bench(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    p = sub.add_parser("bench", help="run a benchmark (contract: BENCHMARKS.md)")
+    p.add_argument("experiment", choices=["sim", "merge"])
+    p.add_argument("--trials", type=int, default=None)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--workers", type=int, default=1, help="parallel workers (trials are independent)")
+    p.add_argument("--scenario", default=None, help="built-in id or scenario YAML path")
+    p.add_argument("--json", type=Path, default=None, help="write the result document here")
+    p.add_argument("--report", type=Path, default=None, help="folder for figures")
+
+
+def _parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="amrdock", description=__doc__)
+    ap.add_argument("--version", action="version", version=f"amrdock {__version__}")
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("demo", help="the flagship run in simulation, with pictures")
+    p.add_argument("--scenario", default="warehouse-v1")
+    p.add_argument("--route", default="building")
+    p.add_argument("--out", type=Path, default=Path("demo_out"))
+    p.add_argument("--record", type=Path, default=None, help="write a rosbag2 MCAP bag directory")
+    p.add_argument("--seed", type=int, default=None)
+    p.add_argument("--no-camera", action="store_true")
+
+    p = sub.add_parser("map", help="maps of scenarios")
+    msub = p.add_subparsers(dest="map_command", required=True)
+    e = msub.add_parser("export", help="write a nav2 map_server map (PGM + YAML)")
+    e.add_argument("--scenario", required=True)
+    e.add_argument("--resolution", type=float, default=0.05)
+    e.add_argument("out", type=Path)
+
+    p = sub.add_parser("urdf", help="write the robot's URDF")
+    p.add_argument("--robot", default="amr-v1")
+    p.add_argument("out", type=Path, nargs="?", default=None, help="default: standard output")
+
+    p = sub.add_parser("scenario", help="list or check scenarios")
+    p.add_argument("scenario", nargs="?", default=None, help="check this id or file")
+
+    _add_bench(sub)
+    return ap
+
+
+def _cmd_demo(a: argparse.Namespace) -> int:
+    from amrdock.config.scenario import load_scenario
+    from amrdock.eval.demo import run_route_demo
+
+    sc = load_scenario(a.scenario)
+    res = run_route_demo(
+        sc, route=a.route, out_dir=a.out, record=a.record, seed=a.seed, camera=not a.no_camera
+    )
+    print(f"amrdock demo: {res.scenario}, scripted route '{res.route}' on ground truth")
+    print(
+        f"  reached end: {res.reached}   path: {res.path_m:.1f} m   sim time: {res.sim_time_s:.1f} s"
+        f"   wall: {res.wall_time_s:.1f} s (x{res.sim_time_s / max(res.wall_time_s, 1e-9):.1f})"
+    )
+    print(f"  collisions: {res.collisions}")
+    print(f"  overview: {res.overview_png}" + (f"   camera: {res.camera_png}" if res.camera_png else ""))
+    if res.bag is not None:
+        print(f"  bag: {res.bag} ({sum(res.message_counts.values())} messages)")
+    return EXIT_OK if res.reached and res.collisions == 0 else EXIT_ERROR
+
+
+def _cmd_map(a: argparse.Namespace) -> int:
+    from amrdock.config.scenario import load_scenario
+    from amrdock.description import load_robot
+    from amrdock.maps.io import save_map
+    from amrdock.sim.mapping import world_map
+    from amrdock.sim.world import build_world
+
+    sc = load_scenario(a.scenario)
+    if not a.resolution > 0:
+        raise ConfigError("<command line>", "--resolution", "must be > 0")
+    grid = world_map(build_world(sc, load_robot(sc.robot)), sc.world.size, resolution_m=a.resolution)
+    out = save_map(grid, a.out)
+    rows, cols = grid.shape
+    print(f"wrote {out} and {out.with_suffix('.pgm')} ({cols} x {rows} cells, {a.resolution} m)")
+    return EXIT_OK
+
+
+def _cmd_urdf(a: argparse.Namespace) -> int:
+    from amrdock.description import load_robot, to_urdf
+
+    text = to_urdf(load_robot(a.robot))
+    if a.out is None:
+        sys.stdout.write(text)
+    else:
+        a.out.write_text(text, encoding="utf-8")
+        print(f"wrote {a.out}")
+    return EXIT_OK
+
+
+def _cmd_scenario(a: argparse.Namespace) -> int:
+    from amrdock.config.scenario import BUILTIN_SCENARIOS, load_scenario
+
+    ids = [a.scenario] if a.scenario else list(BUILTIN_SCENARIOS)
+    for i in ids:
+        sc = load_scenario(i)
+        routes = ", ".join(sc.routes)
+        print(f"{sc.id}: {sc.description} ({len(sc.starts)} starts, {len(sc.docks)} docks, routes: {routes})")
+    return EXIT_OK
+
+
+def _cmd_bench(a: argparse.Namespace) -> int:
+    from amrdock.config.scenario import load_scenario
+    from amrdock.eval.report import format_table, make_document, write_document
+
+    def progress(msg: str) -> None:
+        print(f"  .. {msg}", file=sys.stderr, flush=True)
+
+    scenario_id: str | None = None
+    if a.experiment == "sim":
+        from amrdock.eval.bench_sim import run_sim_bench
+
+        sc = load_scenario(a.scenario or "warehouse-v1")
+        scenario_id = sc.id
+        rows = run_sim_bench(sc, trials=a.trials or 3, seed=a.seed, progress=progress)
+    else:
+        from amrdock.eval.bench_merge import run_merge_bench
+
+        rows = run_merge_bench(trials=a.trials or 2000, seed=a.seed)
+    doc = make_document(a.experiment, rows, seed=a.seed, scenario=scenario_id)
+    if a.json is not None:  # write first: a table bug must not lose a measurement
+        print(f"wrote {write_document(doc, a.json)}")
+    print(format_table(doc))
+    return EXIT_OK
+
+
+COMMANDS = {
+    "demo": _cmd_demo,
+    "map": _cmd_map,
+    "urdf": _cmd_urdf,
+    "scenario": _cmd_scenario,
+    "bench": _cmd_bench,
+}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``amrdock`` console script."""
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    args = _parser().parse_args(argv)
+    try:
+        return COMMANDS[args.command](args)
+    except AmrdockError as exc:
+        print(f"amrdock: error: {exc}", file=sys.stderr)
+        return EXIT_ERROR
+    except KeyboardInterrupt:
+        print("amrdock: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,323 @@
+"""Typed message payloads mirroring ROS 2 messages field by field.
+
+Field names, units and frames follow ``std_msgs``, ``geometry_msgs``,
+``sensor_msgs``, ``nav_msgs`` and ``tf2_msgs`` so that the recorder and the
+``ros2/`` adapters convert them 1:1. Arrays are numpy arrays (``ranges`` is
+float32 as in ROS). Messages are frozen; do not mutate their arrays.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = [
+    "CameraInfo",
+    "DiagnosticArray",
+    "DiagnosticStatus",
+    "Header",
+    "Image",
+    "Imu",
+    "KeyValue",
+    "LaserScan",
+    "Odometry",
+    "Point",
+    "PointCloud2",
+    "PointField",
+    "Pose",
+    "PoseStamped",
+    "PoseWithCovariance",
+    "Quaternion",
+    "TFMessage",
+    "Time",
+    "Transform",
+    "TransformStamped",
+    "Twist",
+    "TwistWithCovariance",
+    "Vector3",
+    "xyz_cloud",
+]
+
+
+@dataclass(frozen=True, slots=True)
+class Time:
+    """``builtin_interfaces/Time``."""
+
+    sec: int = 0
+    nanosec: int = 0
+
+    @staticmethod
+    def from_ns(t_ns: int) -> Time:
+        return Time(t_ns // 1_000_000_000, t_ns % 1_000_000_000)
+
+    def to_ns(self) -> int:
+        return self.sec * 1_000_000_000 + self.nanosec
+
+    def to_s(self) -> float:
+        return self.sec + self.nanosec * 1e-9
+
+
+@dataclass(frozen=True, slots=True)
+class Header:
+    """``std_msgs/Header``."""
+
+    stamp: Time = field(default_factory=Time)
+    frame_id: str = ""
+
+
+@dataclass(frozen=True, slots=True)
+class Vector3:
+    x: float = 0.0
+    y: float = 0.0
+    z: float = 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class Point:
+    x: float = 0.0
+    y: float = 0.0
+    z: float = 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class Quaternion:
+    """``geometry_msgs/Quaternion`` (x, y, z, w)."""
+
+    x: float = 0.0
+    y: float = 0.0
+    z: float = 0.0
+    w: float = 1.0
+
+    @staticmethod
+    def from_array(q: NDArray[np.float64]) -> Quaternion:
+        return Quaternion(float(q[0]), float(q[1]), float(q[2]), float(q[3]))
+
+    def as_array(self) -> NDArray[np.float64]:
+        return np.array([self.x, self.y, self.z, self.w])
+
+
+@dataclass(frozen=True, slots=True)
+class Pose:
+    position: Point = field(default_factory=Point)
+    orientation: Quaternion = field(default_factory=Quaternion)
+
+
+@dataclass(frozen=True, slots=True)
+class PoseStamped:
+    header: Header = field(default_factory=Header)
+    pose: Pose = field(default_factory=Pose)
+
+
+def _zeros36() -> NDArray[np.float64]:
+    return np.zeros(36)
+
+
+def _zeros9() -> NDArray[np.float64]:
+    return np.zeros(9)
+
+
+@dataclass(frozen=True, slots=True)
+class PoseWithCovariance:
+    """Pose with row-major 6x6 covariance over (x, y, z, rot x, rot y, rot z)."""
+
+    pose: Pose = field(default_factory=Pose)
+    covariance: NDArray[np.float64] = field(default_factory=_zeros36)
+
+
+@dataclass(frozen=True, slots=True)
+class Twist:
+    """``geometry_msgs/Twist``: linear (m/s) and angular (rad/s) velocity."""
+
+    linear: Vector3 = field(default_factory=Vector3)
+    angular: Vector3 = field(default_factory=Vector3)
+
+
+@dataclass(frozen=True, slots=True)
+class TwistWithCovariance:
+    twist: Twist = field(default_factory=Twist)
+    covariance: NDArray[np.float64] = field(default_factory=_zeros36)
+
+
+@dataclass(frozen=True, slots=True)
+class Transform:
+    translation: Vector3 = field(default_factory=Vector3)
+    rotation: Quaternion = field(default_factory=Quaternion)
+
+
+@dataclass(frozen=True, slots=True)
+class TransformStamped:
+    """Transform of ``child_frame_id`` expressed in ``header.frame_id``."""
+
+    header: Header = field(default_factory=Header)
+    child_frame_id: str = ""
+    transform: Transform = field(default_factory=Transform)
+
+
+@dataclass(frozen=True, slots=True)
+class TFMessage:
+    transforms: tuple[TransformStamped, ...] = ()
+
+
+@dataclass(frozen=True, slots=True)
+class Odometry:
+    """``nav_msgs/Odometry``: pose in ``header.frame_id``, twist in ``child_frame_id``."""
+
+    header: Header = field(default_factory=Header)
+    child_frame_id: str = ""
+    pose: PoseWithCovariance = field(default_factory=PoseWithCovariance)
+    twist: TwistWithCovariance = field(default_factory=TwistWithCovariance)
+
+
+@dataclass(frozen=True, slots=True)
+class Imu:
+    """``sensor_msgs/Imu``; ``orientation_covariance[0] == -1`` means no orientation."""
+
+    header: Header = field(default_factory=Header)
+    orientation: Quaternion = field(default_factory=Quaternion)
+    orientation_covariance: NDArray[np.float64] = field(default_factory=_zeros9)
+    angular_velocity: Vector3 = field(default_factory=Vector3)
+    angular_velocity_covariance: NDArray[np.float64] = field(default_factory=_zeros9)
+    linear_acceleration: Vector3 = field(default_factory=Vector3)
+    linear_acceleration_covariance: NDArray[np.float64] = field(default_factory=_zeros9)
+
+
+@dataclass(frozen=True, slots=True)
+class LaserScan:
+    """``sensor_msgs/LaserScan`` (REP 117: +inf no return, NaN invalid).
+
+    Beam ``i`` points at ``angle_min + i * angle_increment`` (rad, CCW, sensor
+    frame); ``ranges`` is float32 of shape ``(N,)`` with
+    ``N = round((angle_max - angle_min) / angle_increment) + 1``.
+    """
+
+    header: Header
+    angle_min: float
+    angle_max: float
+    angle_increment: float
+    time_increment: float
+    scan_time: float
+    range_min: float
+    range_max: float
+    ranges: NDArray[np.float32]
+    intensities: NDArray[np.float32] = field(default_factory=lambda: np.zeros(0, dtype=np.float32))
+
+    def angles(self) -> NDArray[np.float64]:
+        """Beam angles (rad), shape ``(N,)``."""
+        return self.angle_min + self.angle_increment * np.arange(self.ranges.shape[0], dtype=np.float64)
+
+
+@dataclass(frozen=True, slots=True)
+class Image:
+    """``sensor_msgs/Image``; ``data`` is ``(height, width, 3)`` uint8 for ``rgb8``."""
+
+    header: Header
+    height: int
+    width: int
+    encoding: str
+    is_bigendian: int
+    step: int
+    data: NDArray[np.uint8]
+
+
+@dataclass(frozen=True, slots=True)
+class CameraInfo:
+    """``sensor_msgs/CameraInfo`` (plumb_bob); ``k`` (9,), ``p`` (12,) row-major."""
+
+    header: Header
+    height: int
+    width: int
+    distortion_model: str
+    d: NDArray[np.float64]
+    k: NDArray[np.float64]
+    r: NDArray[np.float64]
+    p: NDArray[np.float64]
+    binning_x: int = 0
+    binning_y: int = 0
+
+
+@dataclass(frozen=True, slots=True)
+class PointField:
+    """``sensor_msgs/PointField``; datatype 7 is FLOAT32."""
+
+    name: str
+    offset: int
+    datatype: int
+    count: int = 1
+
+
+FLOAT32 = 7
+
+
+@dataclass(frozen=True, slots=True)
+class PointCloud2:
+    """``sensor_msgs/PointCloud2``, unorganized (``height == 1``).
+
+    ``data`` is the packed little-endian byte buffer as uint8 ``(row_step,)``;
+    use :func:`xyz_cloud` to build one and :meth:`xyz` to read x, y, z back.
+    """
+
+    header: Header
+    height: int
+    width: int
+    fields: tuple[PointField, ...]
+    is_bigendian: bool
+    point_step: int
+    row_step: int
+    data: NDArray[np.uint8]
+    is_dense: bool
+
+    def xyz(self) -> NDArray[np.float32]:
+        """Points ``(N, 3)`` float32 (requires float32 x, y, z fields)."""
+        offsets = {f.name: f.offset for f in self.fields}
+        raw = self.data.view(np.uint8).reshape(self.width * self.height, self.point_step)
+        out = np.empty((raw.shape[0], 3), dtype=np.float32)
+        for i, name in enumerate(("x", "y", "z")):
+            o = offsets[name]
+            out[:, i] = raw[:, o : o + 4].copy().view("<f4").reshape(-1)
+        return out
+
+
+def xyz_cloud(header: Header, points: NDArray[np.floating]) -> PointCloud2:
+    """Pack points ``(N, 3)`` (metres, in ``header.frame_id``) as a float32 x, y, z cloud."""
+    pts = np.ascontiguousarray(points, dtype="<f4").reshape(-1, 3)
+    n = pts.shape[0]
+    return PointCloud2(
+        header=header,
+        height=1,
+        width=n,
+        fields=(
+            PointField("x", 0, FLOAT32),
+            PointField("y", 4, FLOAT32),
+            PointField("z", 8, FLOAT32),
+        ),
+        is_bigendian=False,
+        point_step=12,
+        row_step=12 * n,
+        data=pts.view(np.uint8).reshape(-1),
+        is_dense=bool(np.isfinite(pts).all()),
+    )
+
+
+@dataclass(frozen=True, slots=True)
+class KeyValue:
+    key: str
+    value: str
+
+
+@dataclass(frozen=True, slots=True)
+class DiagnosticStatus:
+    """``diagnostic_msgs/DiagnosticStatus``; level 0 OK, 1 WARN, 2 ERROR, 3 STALE."""
+
+    level: int
+    name: str
+    message: str
+    hardware_id: str = ""
+    values: tuple[KeyValue, ...] = ()
+
+
+@dataclass(frozen=True, slots=True)
+class DiagnosticArray:
+    header: Header
+    status: tuple[DiagnosticStatus, ...]

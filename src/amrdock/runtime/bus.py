@@ -1,0 +1,85 @@
+"""A synchronous, deterministic message bus in simulated time."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from amrdock.errors import AmrdockError
+
+__all__ = ["GROUND_TRUTH_NS", "Bus", "TopicInfo"]
+
+GROUND_TRUTH_NS = "/ground_truth/"
+
+Callback = Callable[[object], None]
+Tap = Callable[[str, object, int], None]
+
+
+@dataclass(frozen=True, slots=True)
+class TopicInfo:
+    """A topic's name, payload type and durability (``latched`` = transient local)."""
+
+    name: str
+    msgtype: type
+    latched: bool = False
+
+
+class Bus:
+    """Topics with typed payloads, delivered synchronously in subscription order.
+
+    Ground-truth topics (under ``/ground_truth/``) can only be subscribed with
+    ``privileged=True`` (benchmarks and the recorder), never by the stack.
+    Taps (the recorder) see every message with the current sim time in ns.
+    """
+
+    def __init__(self) -> None:
+        self.now_ns = 0
+        self._topics: dict[str, TopicInfo] = {}
+        self._subs: dict[str, list[Callback]] = {}
+        self._taps: list[Tap] = []
+        self._latched: dict[str, object] = {}
+
+    @property
+    def topics(self) -> dict[str, TopicInfo]:
+        return dict(self._topics)
+
+    def latched(self) -> dict[str, object]:
+        """The last message of every latched (transient local) topic."""
+        return dict(self._latched)
+
+    def advertise(self, name: str, msgtype: type, *, latched: bool = False) -> None:
+        """Declare a topic; re-advertising with the same type is a no-op."""
+        if not name.startswith("/"):
+            raise AmrdockError(f"topic {name!r}: names must be absolute (start with '/')")
+        old = self._topics.get(name)
+        if old is not None:
+            if old.msgtype is not msgtype:
+                raise AmrdockError(f"topic {name}: already advertised as {old.msgtype.__name__}")
+            return
+        self._topics[name] = TopicInfo(name, msgtype, latched)
+        self._subs.setdefault(name, [])
+
+    def subscribe(self, name: str, callback: Callback, *, privileged: bool = False) -> None:
+        """Call ``callback(msg)`` for every message on ``name`` (latched topics replay the last one)."""
+        if name.startswith(GROUND_TRUTH_NS) and not privileged:
+            raise AmrdockError(f"topic {name}: ground truth is for benchmarks only, not for the stack")
+        self._subs.setdefault(name, []).append(callback)
+        if name in self._latched:
+            callback(self._latched[name])
+
+    def tap(self, tap: Tap) -> None:
+        """See every published message as ``tap(topic, msg, now_ns)``."""
+        self._taps.append(tap)
+
+    def publish(self, name: str, msg: object) -> None:
+        info = self._topics.get(name)
+        if info is None:
+            raise AmrdockError(f"topic {name}: publish before advertise")
+        if not isinstance(msg, info.msgtype):
+            raise AmrdockError(f"topic {name}: expected {info.msgtype.__name__}, got {type(msg).__name__}")
+        if info.latched:
+            self._latched[name] = msg
+        for tap in self._taps:
+            tap(name, msg, self.now_ns)
+        for cb in self._subs[name]:
+            cb(msg)

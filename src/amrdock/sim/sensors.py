@@ -1,0 +1,410 @@
+"""Simulated sensors as scheduler components: lidars, camera, IMU, wheel odometry,
+ground truth, walking mannequins and the ``/cmd_vel`` sink.
+
+Noise and rates are data (scenario ``noise`` and the robot description), and
+every component draws from its own ``np.random.Generator``, so streams are
+identical for the same seed whatever else runs.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.ndimage import gaussian_filter
+
+from amrdock.config.scenario import CameraNoise, ImuNoise, LidarNoise, OdomNoise
+from amrdock.description.robot import CameraSpec, LidarSpec
+from amrdock.description.urdf import static_transforms
+from amrdock.geometry.se2 import SE2, wrap_angle
+from amrdock.geometry.se3 import SE3, quat_from_yaw
+from amrdock.messages import (
+    CameraInfo,
+    Header,
+    Image,
+    Imu,
+    LaserScan,
+    Odometry,
+    Point,
+    Pose,
+    PoseStamped,
+    PoseWithCovariance,
+    Quaternion,
+    TFMessage,
+    Time,
+    Transform,
+    TransformStamped,
+    Twist,
+    TwistWithCovariance,
+    Vector3,
+)
+from amrdock.runtime.bus import Bus
+from amrdock.sim.simulator import Simulator
+
+__all__ = [
+    "CameraSensor",
+    "CmdVelSink",
+    "GroundTruth",
+    "ImuSensor",
+    "LidarSensor",
+    "Mannequins",
+    "WheelOdometry",
+    "camera_info",
+    "pose_msg",
+    "publish_static",
+]
+
+
+def pose_msg(p: SE2) -> Pose:
+    q = quat_from_yaw(p.yaw)
+    return Pose(Point(p.x, p.y, 0.0), Quaternion.from_array(q))
+
+
+def pose3_msg(p: SE3) -> Pose:
+    t = p.translation
+    return Pose(Point(float(t[0]), float(t[1]), float(t[2])), Quaternion.from_array(p.quat))
+
+
+def transform_msg(parent: str, child: str, p: SE3, stamp: Time) -> TransformStamped:
+    t = p.translation
+    return TransformStamped(
+        Header(stamp, parent),
+        child,
+        Transform(Vector3(float(t[0]), float(t[1]), float(t[2])), Quaternion.from_array(p.quat)),
+    )
+
+
+def publish_static(sim: Simulator, bus: Bus) -> None:
+    """Latch ``/tf_static`` (robot mounts) and the ground-truth dock contact poses."""
+    stamp = Time.from_ns(sim.now_ns)
+    bus.advertise("/tf_static", TFMessage, latched=True)
+    tfs = tuple(transform_msg(p, c, pose, stamp) for p, c, pose in static_transforms(sim.robot))
+    bus.publish("/tf_static", TFMessage(tfs))
+    for dock in sim.scenario.docks:
+        topic = f"/ground_truth/dock/{dock.id}/contact"
+        bus.advertise(topic, PoseStamped, latched=True)
+        bus.publish(topic, PoseStamped(Header(stamp, "map"), pose_msg(sim.scenario.contact_in_map(dock.id))))
+
+
+def se2_exp(vx: float, vy: float, wz: float, t_s: float) -> SE2:
+    """Pose reached after ``t_s`` seconds at constant body twist (exact SE(2) exponential)."""
+    th = wz * t_s
+    if abs(th) < 1e-9:
+        return SE2(vx * t_s, vy * t_s, th)
+    s, c = math.sin(th), math.cos(th)
+    a, b = s / wz, (1.0 - c) / wz
+    return SE2(a * vx - b * vy, b * vx + a * vy, th)
+
+
+class LidarSensor:
+    """A planar lidar by ray casting, with the motion during its sweep.
+
+    Publishes ``/<name>/scan`` (``LaserScan`` in frame ``<name>``). Each tick
+    ends a sweep: beam ``i`` was measured at ``stamp + i * time_increment``
+    (REP: the stamp is the first beam), so the sensor pose of each beam is the
+    current true pose moved back along the current twist (rays are cast in
+    ``sweep_chunks`` groups sharing an origin; directions are per beam).
+    Gaussian range noise, dropouts and no-returns give ``+inf``; returns
+    closer than ``range_min`` give ``-inf`` (REP 117).
+    """
+
+    def __init__(
+        self, sim: Simulator, bus: Bus, index: int, noise: LidarNoise, rng: np.random.Generator
+    ) -> None:
+        self.spec: LidarSpec = sim.robot.lidars[index]
+        self.name = self.spec.name
+        self.sim, self.bus, self.noise, self.rng = sim, bus, noise, rng
+        self.topic = f"/{self.name}/scan"
+        bus.advertise(self.topic, LaserScan)
+        spec = self.spec
+        n = spec.beams
+        self._angles = math.radians(spec.angle_min_deg) + spec.angle_increment_rad * np.arange(n)
+        self.period_ns = round(1e9 / spec.rate_hz)
+        self.scan_time = 1.0 / spec.rate_hz
+        # a rotating head: one revolution per scan, beams spaced by the angular increment
+        self.time_increment = self.scan_time * spec.angle_increment_rad / (2.0 * math.pi)
+        self._t_rel = (np.arange(n) - (n - 1)) * self.time_increment  # beam time - last beam time (<= 0)
+        bounds = np.linspace(0, n, noise.sweep_chunks + 1).round().astype(int)
+        self._chunks = [(int(a), int(b)) for a, b in itertools.pairwise(bounds) if b > a]
+        self._mount = SE2(spec.xyz[0], spec.xyz[1], math.radians(spec.yaw_deg))
+        self._z = spec.xyz[2]
+        self.scan_wall_s: list[float] = []  # wall time per scan (casting + noise)
+
+    def tick(self, now_ns: int) -> None:
+        t0 = time.perf_counter()
+        spec, noise = self.spec, self.noise
+        pose = self.sim.true_pose()
+        vx, vy, wz = (float(v) for v in self.sim.true_twist())
+        ranges = np.empty(spec.beams, dtype=np.float64)
+        dirs = np.zeros((spec.beams, 3))
+        for a, b in self._chunks:
+            tau = float(self._t_rel[(a + b - 1) // 2])
+            sensor = pose * se2_exp(vx, vy, wz, tau) * self._mount
+            ang = sensor.yaw + self._angles[a:b] + wz * (self._t_rel[a:b] - tau)
+            dirs[a:b, 0] = np.cos(ang)
+            dirs[a:b, 1] = np.sin(ang)
+            origin = np.array([sensor.x, sensor.y, self._z])
+            ranges[a:b] = self.sim.cast_rays(origin, dirs[a:b], spec.range_max_m)
+        hit = np.isfinite(ranges)
+        if noise.range_std_m > 0:
+            ranges[hit] += self.rng.normal(0.0, noise.range_std_m, int(hit.sum()))
+        if noise.dropout_prob > 0:
+            ranges[self.rng.random(spec.beams) < noise.dropout_prob] = np.inf
+        ranges[np.isfinite(ranges) & (ranges > spec.range_max_m)] = np.inf
+        ranges[np.isfinite(ranges) & (ranges < spec.range_min_m)] = -np.inf
+        stamp_ns = now_ns - round((spec.beams - 1) * self.time_increment * 1e9)
+        msg = LaserScan(
+            header=Header(Time.from_ns(max(0, stamp_ns)), spec.name),
+            angle_min=math.radians(spec.angle_min_deg),
+            angle_max=math.radians(spec.angle_max_deg),
+            angle_increment=spec.angle_increment_rad,
+            time_increment=self.time_increment,
+            scan_time=self.scan_time,
+            range_min=spec.range_min_m,
+            range_max=spec.range_max_m,
+            ranges=ranges.astype(np.float32),
+        )
+        self.scan_wall_s.append(time.perf_counter() - t0)
+        self.bus.publish(self.topic, msg)
+
+
+def camera_info(spec: CameraSpec, stamp: Time) -> CameraInfo:
+    """Exact pinhole intrinsics of the rendered image (no distortion, pixel-centre convention)."""
+    k = spec.camera_matrix()
+    p = np.zeros((3, 4))
+    p[:, :3] = k
+    return CameraInfo(
+        header=Header(stamp, "camera_optical"),
+        height=spec.height,
+        width=spec.width,
+        distortion_model="plumb_bob",
+        d=np.zeros(5),
+        k=k.reshape(-1),
+        r=np.eye(3).reshape(-1),
+        p=p.reshape(-1),
+    )
+
+
+class CameraSensor:
+    """Offscreen RGB camera: ``/camera/image_raw`` (rgb8) and ``/camera/camera_info``.
+
+    Pixel noise is Gaussian with ``pixel_std`` (drawn from a bank of
+    pre-generated frames at random offsets, so it is cheap and seeded);
+    optional Gaussian blur. Also publishes the true optical pose on
+    ``/ground_truth/camera_pose``.
+    """
+
+    N_BANK = 8
+
+    def __init__(self, sim: Simulator, bus: Bus, noise: CameraNoise, rng: np.random.Generator) -> None:
+        self.name = "camera"
+        self.sim, self.bus, self.noise, self.rng = sim, bus, noise, rng
+        self.spec = sim.robot.camera
+        self.period_ns = round(1e9 / self.spec.rate_hz)
+        bus.advertise("/camera/image_raw", Image)
+        bus.advertise("/camera/camera_info", CameraInfo)
+        bus.advertise("/ground_truth/camera_pose", PoseStamped)
+        n = self.spec.height * self.spec.width * 3
+        self._bank: NDArray[np.int16] | None = None
+        if noise.pixel_std > 0:
+            self._bank = np.clip(
+                np.round(rng.normal(0.0, noise.pixel_std, (self.N_BANK, n))), -128, 127
+            ).astype(np.int16)
+        self._buf = np.empty(n, dtype=np.int16)
+
+    def _degrade(self, img: NDArray[np.uint8]) -> NDArray[np.uint8]:
+        if self.noise.blur_sigma_px > 0:
+            s = self.noise.blur_sigma_px
+            img = gaussian_filter(img, sigma=(s, s, 0), mode="nearest")
+        if self._bank is None:
+            return img
+        flat = img.reshape(-1)
+        k = int(self.rng.integers(self.N_BANK))
+        off = int(self.rng.integers(flat.shape[0]))
+        noise = self._bank[k]
+        buf = self._buf
+        n = flat.shape[0]
+        np.add(flat[: n - off], noise[off:], out=buf[: n - off], casting="unsafe")
+        np.add(flat[n - off :], noise[:off], out=buf[n - off :], casting="unsafe")
+        np.clip(buf, 0, 255, out=buf)
+        return buf.astype(np.uint8).reshape(img.shape)
+
+    def tick(self, now_ns: int) -> None:
+        img = self._degrade(self.sim.render_camera())
+        stamp = Time.from_ns(now_ns)
+        h, w = img.shape[:2]
+        self.bus.publish(
+            "/camera/image_raw",
+            Image(Header(stamp, "camera_optical"), h, w, "rgb8", 0, 3 * w, img),
+        )
+        self.bus.publish("/camera/camera_info", camera_info(self.spec, stamp))
+        self.bus.publish(
+            "/ground_truth/camera_pose",
+            PoseStamped(Header(stamp, "map"), pose3_msg(self.sim.camera_optical_in_map())),
+        )
+
+
+class ImuSensor:
+    """``/imu/data``: yaw rate with noise and a random-walk bias, specific force; no orientation."""
+
+    def __init__(self, sim: Simulator, bus: Bus, noise: ImuNoise, rng: np.random.Generator) -> None:
+        self.name = "imu"
+        self.sim, self.bus, self.noise, self.rng = sim, bus, noise, rng
+        self.period_ns = round(1e9 / sim.robot.imu.rate_hz)
+        self.bias_rps = (
+            float(rng.normal(0.0, noise.gyro_bias_std_rps)) if noise.gyro_bias_std_rps > 0 else 0.0
+        )
+        bus.advertise("/imu/data", Imu)
+        g2 = noise.gyro_std_rps**2
+        a2 = noise.accel_std_mps2**2
+        self._gcov = np.diag([g2, g2, g2]).reshape(-1)
+        self._acov = np.diag([a2, a2, a2]).reshape(-1)
+        self._ocov = np.zeros(9)
+        self._ocov[0] = -1.0
+
+    def tick(self, now_ns: int) -> None:
+        nz = self.noise
+        dt = self.period_ns * 1e-9
+        if nz.gyro_bias_walk_rps > 0:
+            self.bias_rps += float(self.rng.normal(0.0, nz.gyro_bias_walk_rps * math.sqrt(dt)))
+        tw = self.sim.true_twist()
+        acc = self.sim.true_accel()
+        # specific force in the base frame: d(v)/dt + w x v, plus gravity reaction
+        ax = acc[0] - tw[2] * tw[1]
+        ay = acc[1] + tw[2] * tw[0]
+        g = self.rng.normal(0.0, nz.gyro_std_rps, 3) if nz.gyro_std_rps > 0 else np.zeros(3)
+        a = self.rng.normal(0.0, nz.accel_std_mps2, 3) if nz.accel_std_mps2 > 0 else np.zeros(3)
+        msg = Imu(
+            header=Header(Time.from_ns(now_ns), "imu_link"),
+            orientation=Quaternion(0.0, 0.0, 0.0, 1.0),
+            orientation_covariance=self._ocov,
+            angular_velocity=Vector3(float(g[0]), float(g[1]), float(tw[2] + self.bias_rps + g[2])),
+            angular_velocity_covariance=self._gcov,
+            linear_acceleration=Vector3(float(ax + a[0]), float(ay + a[1]), float(9.81 + a[2])),
+            linear_acceleration_covariance=self._acov,
+        )
+        self.bus.publish("/imu/data", msg)
+
+
+class WheelOdometry:
+    """``/wheel/odom``: dead-reckoned pose in ``odom`` from noisy wheel increments.
+
+    Each period the true body increment ``(dx, dy, dyaw)`` gets zero-mean noise
+    of the nav2 omni motion model: ``std_rot = a1|dyaw| + a2|d|``,
+    ``std_trans = a3|d| + a4|dyaw|``, ``std_strafe = a4|dyaw| + a5|d|``.
+    """
+
+    def __init__(self, sim: Simulator, bus: Bus, noise: OdomNoise, rng: np.random.Generator) -> None:
+        self.name = "wheel_odom"
+        self.sim, self.bus, self.noise, self.rng = sim, bus, noise, rng
+        self.period_ns = round(1e9 / sim.robot.odom_rate_hz)
+        bus.advertise("/wheel/odom", Odometry)
+        self._last_true = sim.true_pose()
+        self.pose = SE2()  # odom frame starts at the robot's start pose
+        self._var = np.zeros(3)
+
+    def tick(self, now_ns: int) -> None:
+        true = self.sim.true_pose()
+        inc = self._last_true.inverse() * true
+        self._last_true = true
+        nz = self.noise
+        d = math.hypot(inc.x, inc.y)
+        dr = abs(inc.yaw)
+        s_rot = nz.alpha1 * dr + nz.alpha2 * d
+        s_trans = nz.alpha3 * d + nz.alpha4 * dr
+        s_strafe = nz.alpha4 * dr + nz.alpha5 * d
+        e = self.rng.standard_normal(3)
+        if d > 1e-12:
+            ux, uy = inc.x / d, inc.y / d
+        else:
+            ux, uy = 1.0, 0.0
+        # translation noise along the motion, strafe noise across it
+        ex = e[0] * s_trans * ux - e[1] * s_strafe * uy
+        ey = e[0] * s_trans * uy + e[1] * s_strafe * ux
+        noisy = SE2(inc.x + ex, inc.y + ey, wrap_angle(inc.yaw + e[2] * s_rot))
+        self.pose = self.pose * noisy
+        self._var += np.array([s_trans**2 + s_strafe**2, s_trans**2 + s_strafe**2, s_rot**2])
+        dt = self.period_ns * 1e-9
+        pc = np.zeros((6, 6))
+        pc[0, 0], pc[1, 1], pc[5, 5] = self._var
+        pc[2, 2] = pc[3, 3] = pc[4, 4] = 1e6
+        tc = np.zeros((6, 6))
+        tc[0, 0] = tc[1, 1] = (s_trans**2 + s_strafe**2) / dt**2 + 1e-6
+        tc[5, 5] = s_rot**2 / dt**2 + 1e-6
+        tc[2, 2] = tc[3, 3] = tc[4, 4] = 1e6
+        msg = Odometry(
+            header=Header(Time.from_ns(now_ns), "odom"),
+            child_frame_id="base_footprint",
+            pose=PoseWithCovariance(pose_msg(self.pose), pc.reshape(-1)),
+            twist=TwistWithCovariance(
+                Twist(Vector3(noisy.x / dt, noisy.y / dt, 0.0), Vector3(0.0, 0.0, noisy.yaw / dt)),
+                tc.reshape(-1),
+            ),
+        )
+        self.bus.publish("/wheel/odom", msg)
+
+
+class GroundTruth:
+    """``/ground_truth/odom``: true ``base_footprint`` pose in ``map`` and body twist."""
+
+    def __init__(self, sim: Simulator, bus: Bus, rate_hz: float) -> None:
+        self.name = "ground_truth"
+        self.sim, self.bus = sim, bus
+        self.period_ns = round(1e9 / rate_hz)
+        bus.advertise("/ground_truth/odom", Odometry)
+
+    def tick(self, now_ns: int) -> None:
+        tw = self.sim.true_twist()
+        msg = Odometry(
+            header=Header(Time.from_ns(now_ns), "map"),
+            child_frame_id="base_footprint",
+            pose=PoseWithCovariance(pose_msg(self.sim.true_pose())),
+            twist=TwistWithCovariance(
+                Twist(Vector3(float(tw[0]), float(tw[1]), 0.0), Vector3(0.0, 0.0, float(tw[2])))
+            ),
+        )
+        self.bus.publish("/ground_truth/odom", msg)
+
+
+class Mannequins:
+    """Walks the scenario's mannequins along their waypoint loops (mocap bodies)."""
+
+    def __init__(self, sim: Simulator, rate_hz: float = 50.0) -> None:
+        self.name = "mannequins"
+        self.sim = sim
+        self.period_ns = round(1e9 / rate_hz)
+        self._walkers = [
+            (i, np.array([m.center, *m.waypoints], dtype=np.float64), m.speed_mps)
+            for i, m in enumerate(sim.scenario.world.mannequins)
+            if m.waypoints and m.speed_mps > 0
+        ]
+
+    def tick(self, now_ns: int) -> None:
+        t = now_ns * 1e-9
+        for i, pts, speed in self._walkers:
+            loop = np.vstack([pts, pts[:1]])
+            seg = np.linalg.norm(np.diff(loop, axis=0), axis=1)
+            total = float(seg.sum())
+            s = (t * speed) % total
+            k = int(np.searchsorted(np.cumsum(seg), s, side="right"))
+            k = min(k, seg.shape[0] - 1)
+            s0 = float(np.cumsum(seg)[k - 1]) if k > 0 else 0.0
+            f = (s - s0) / seg[k] if seg[k] > 0 else 0.0
+            p = loop[k] + f * (loop[k + 1] - loop[k])
+            self.sim.set_mocap(i, float(p[0]), float(p[1]))
+
+
+class CmdVelSink:
+    """Feeds ``/cmd_vel`` (``Twist`` in ``base_footprint``) to the drive."""
+
+    def __init__(self, sim: Simulator, bus: Bus) -> None:
+        self.sim = sim
+        bus.advertise("/cmd_vel", Twist)
+        bus.subscribe("/cmd_vel", self._on_twist)
+
+    def _on_twist(self, msg: object) -> None:
+        assert isinstance(msg, Twist)
+        self.sim.set_cmd_vel(msg.linear.x, msg.linear.y, msg.angular.z)

@@ -1,0 +1,30 @@
+"""The command line: thin, with errors that name the file and key and exit non-zero."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from amrdock.cli import main
+
+
+def test_scenario_listing(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["scenario"]) == 0
+    out = capsys.readouterr().out
+    assert "benchmark_room-v1" in out and "warehouse-v1" in out
+
+
+def test_bad_scenario_file_exits_1_with_file_and_key(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    p = tmp_path / "bad.yaml"
+    p.write_text("id: x-v1\nversion: one\n")
+    assert main(["scenario", str(p)]) == 1
+    err = capsys.readouterr().err
+    assert str(p) in err and "version" in err and "must be an integer" in err
+
+
+def test_urdf_to_stdout(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["urdf"]) == 0
+    assert capsys.readouterr().out.startswith('<?xml version="1.0"?>\n<robot name="amr-v1">')
