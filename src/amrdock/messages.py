@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = [
+    "ArucoMarkers",
     "CameraInfo",
     "DiagnosticArray",
     "DiagnosticStatus",
@@ -27,8 +28,10 @@ __all__ = [
     "PointCloud2",
     "PointField",
     "Pose",
+    "PoseArray",
     "PoseStamped",
     "PoseWithCovariance",
+    "PoseWithCovarianceStamped",
     "Quaternion",
     "TFMessage",
     "Time",
@@ -321,3 +324,29 @@ class DiagnosticStatus:
 class DiagnosticArray:
     header: Header
     status: tuple[DiagnosticStatus, ...]
+
+
+@dataclass(frozen=True, slots=True)
+class PoseArray:
+    """``geometry_msgs/PoseArray``: poses in ``header.frame_id``."""
+
+    header: Header
+    poses: tuple[Pose, ...] = ()
+
+
+@dataclass(frozen=True, slots=True)
+class PoseWithCovarianceStamped:
+    """``geometry_msgs/PoseWithCovarianceStamped`` (``amcl_pose``)."""
+
+    header: Header
+    pose: PoseWithCovariance = field(default_factory=PoseWithCovariance)
+
+
+@dataclass(frozen=True, slots=True)
+class ArucoMarkers:
+    """``ros2_aruco_interfaces/ArucoMarkers``: one pose per id, in ``header.frame_id``
+    (the camera optical frame)."""
+
+    header: Header
+    marker_ids: tuple[int, ...] = ()
+    poses: tuple[Pose, ...] = ()

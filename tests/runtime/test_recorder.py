@@ -97,3 +97,21 @@ def test_refuses_to_overwrite(tmp_path: Path, room: Scenario) -> None:
     with pytest.raises(RecordingError, match="already exists"):
         Recorder(tmp_path / "exists", session.bus)
     session.close()
+
+
+def test_custom_and_pose_types_record(tmp_path: Path) -> None:
+    from amrdock.messages import ArucoMarkers, Header, Point, Pose, PoseArray, Time
+    from amrdock.runtime.bus import Bus
+
+    bus = Bus()
+    bus.advertise("/aruco_markers", ArucoMarkers)
+    bus.advertise("/aruco_poses", PoseArray)
+    pose = Pose(Point(0.1, -0.2, 1.0))
+    with Recorder(tmp_path / "bag", bus):
+        bus.publish("/aruco_markers", ArucoMarkers(Header(Time(1, 5), "camera_optical"), (7, 8), (pose, pose)))
+        bus.publish("/aruco_poses", PoseArray(Header(Time(1, 5), "camera_optical"), (pose,)))
+    with AnyReader([tmp_path / "bag"]) as reader:  # types come from the bag itself
+        msgs = {c.topic: reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages()}
+    assert list(msgs["/aruco_markers"].marker_ids) == [7, 8]
+    assert msgs["/aruco_markers"].poses[1].position.z == 1.0
+    assert msgs["/aruco_poses"].header.frame_id == "camera_optical"

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -39,6 +41,6 @@ def test_start_poses_are_at_the_thesis_path_lengths(warehouse: Scenario, grid, s
 def test_localization_routes_are_long_and_drivable(warehouse: Scenario, grid, route: str) -> None:
     pts = np.asarray(warehouse.routes[route])
     assert np.linalg.norm(np.diff(pts, axis=0), axis=1).sum() >= 20.0
-    for a, b in zip(pts[:-1], pts[1:], strict=True):
+    for a, b in itertools.pairwise(pts):
         seg = shortest_path_length(grid, tuple(a), tuple(b), clearance_m=CLEARANCE_M)
         assert seg < 1.12 * float(np.linalg.norm(b - a)) + 0.2  # straight legs, no detours

@@ -40,7 +40,12 @@ __all__ = [
 ]
 
 ID_PATTERN = re.compile(r"^[a-z][a-z0-9_]*-v[0-9]+$")
-BUILTIN_SCENARIOS = ("benchmark_room-v1", "warehouse-v1")
+def _builtin_ids() -> tuple[str, ...]:
+    folder = resources.files("amrdock") / "data" / "scenarios"
+    return tuple(sorted(p.name[: -len(".yaml")] for p in folder.iterdir() if p.name.endswith(".yaml")))
+
+
+BUILTIN_SCENARIOS = _builtin_ids()  # every YAML in amrdock/data/scenarios
 
 
 class ObstacleKind(enum.Enum):

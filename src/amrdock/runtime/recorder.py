@@ -26,7 +26,7 @@ from rosbags.interfaces import (
 )
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.errors import WriterError
-from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from amrdock import messages as m
 from amrdock.errors import RecordingError
@@ -45,6 +45,16 @@ ROS_TYPES: dict[type, str] = {
     m.Twist: "geometry_msgs/msg/Twist",
     m.PoseStamped: "geometry_msgs/msg/PoseStamped",
     m.DiagnosticArray: "diagnostic_msgs/msg/DiagnosticArray",
+    m.PoseArray: "geometry_msgs/msg/PoseArray",
+    m.PoseWithCovarianceStamped: "geometry_msgs/msg/PoseWithCovarianceStamped",
+    m.ArucoMarkers: "ros2_aruco_interfaces/msg/ArucoMarkers",
+}
+
+# Custom interfaces that are not in the Jazzy store, as their .msg text.
+CUSTOM_MSGS = {
+    "ros2_aruco_interfaces/msg/ArucoMarkers": (
+        "std_msgs/Header header\nint64[] marker_ids\ngeometry_msgs/Pose[] poses\n"
+    ),
 }
 
 NUMPY_DTYPES = {
@@ -75,7 +85,10 @@ def bag_typestore() -> Any:
     """The ROS 2 Jazzy type store (shared, created once)."""
     global _TYPESTORE  # noqa: PLW0603 - an immutable cache of a pure function's result
     if _TYPESTORE is None:
-        _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+        ts = get_typestore(Stores.ROS2_JAZZY)
+        for name, text in CUSTOM_MSGS.items():
+            ts.register(get_types_from_msg(text, name))
+        _TYPESTORE = ts
     return _TYPESTORE
 
 
