@@ -213,3 +213,65 @@ def test_odometry_without_noise_follows_the_truth(room: Scenario) -> None:
     est = session.odom.pose
     session.close()
     assert abs(est.x - truth_in_odom.x) < 1e-6 and abs(est.y - truth_in_odom.y) < 1e-6
+
+
+def test_marker_stays_fully_in_view_from_3_m_to_docked(room: Scenario) -> None:
+    contact = room.contact_in_map()
+    marker = room.dock_types[room.docks[0].type].markers[0]
+    det = cv2.aruco.ArucoDetector(
+        cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, marker.dictionary)),
+        cv2.aruco.DetectorParameters(),
+    )
+    for back_m in (0.0, 0.25, 0.5, 1.0, 2.0, 3.0):
+        pose = contact * SE2(-back_m, 0.0, 0.0)  # backing away from the dock along its axis
+        session = make_session(room, options=SimOptions(camera=True, start_pose=pose))
+        images: list[Image] = []
+        session.bus.subscribe("/camera/image_raw", images.append)
+        session.scheduler.run_for(0.01)
+        session.close()
+        corners, ids, _ = det.detectMarkers(cv2.cvtColor(images[0].data, cv2.COLOR_RGB2GRAY))
+        assert ids is not None and marker.id in ids.reshape(-1), f"not detected {back_m} m behind contact"
+        c = corners[0].reshape(4, 2)
+        assert (c[:, 0] > 5).all() and (c[:, 0] < 634).all() and (c[:, 1] > 5).all() and (c[:, 1] < 474).all()
+
+
+def test_ground_truth_is_not_for_the_stack(room: Scenario) -> None:
+    from amrdock.errors import AmrdockError
+
+    session = make_session(room, options=SimOptions(camera=False))
+    with pytest.raises(AmrdockError, match="ground truth is for benchmarks only"):
+        session.bus.subscribe("/ground_truth/odom", print)
+    session.bus.subscribe("/ground_truth/odom", print, privileged=True)
+    session.close()
+
+
+def test_imu_has_a_bias_and_noise_when_still(room: Scenario) -> None:
+    session = make_session(room, options=SimOptions(camera=False, start="center"))
+    rates: list[float] = []
+    session.bus.subscribe("/imu/data", lambda m: rates.append(m.angular_velocity.z))  # type: ignore[attr-defined]
+    session.scheduler.run_for(3.0)
+    session.close()
+    r = np.array(rates)
+    nz = room.noise.imu
+    assert len(r) >= 300
+    assert np.std(r) == pytest.approx(nz.gyro_std_rps, rel=0.2)
+    assert abs(r.mean()) > 3 * nz.gyro_std_rps / math.sqrt(len(r))  # a bias, not zero mean
+    assert abs(r.mean()) < 5 * nz.gyro_bias_std_rps
+
+
+def test_camera_blur_option_smooths_the_image(room: Scenario) -> None:
+    sc = _quiet(room)
+    blurred = dataclasses.replace(
+        sc,
+        noise=dataclasses.replace(sc.noise, camera=dataclasses.replace(sc.noise.camera, blur_sigma_px=2.0)),
+    )
+    grads = []
+    for scen in (sc, blurred):
+        session = make_session(scen, options=SimOptions(camera=True, start_pose=room.staging_in_map()))
+        images: list[Image] = []
+        session.bus.subscribe("/camera/image_raw", images.append)
+        session.scheduler.run_for(0.01)
+        session.close()
+        g = images[0].data.astype(np.float64).mean(axis=2)
+        grads.append((np.diff(g, axis=1) ** 2).mean())  # edge energy (total variation survives blur)
+    assert grads[1] < 0.5 * grads[0]
