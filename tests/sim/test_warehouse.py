@@ -6,8 +6,10 @@ import itertools
 
 import numpy as np
 import pytest
+from scipy import ndimage
 
 from amrdock.config.scenario import Scenario
+from amrdock.maps import FREE
 from amrdock.navigation import shortest_path_length
 from amrdock.sim.mapping import world_map
 from amrdock.sim.world import build_world
@@ -41,6 +43,15 @@ def test_start_poses_are_at_the_thesis_path_lengths(warehouse: Scenario, grid, s
 def test_localization_routes_are_long_and_drivable(warehouse: Scenario, grid, route: str) -> None:
     pts = np.asarray(warehouse.routes[route])
     assert np.linalg.norm(np.diff(pts, axis=0), axis=1).sum() >= 20.0
+    clearance = ndimage.distance_transform_edt(grid.data == FREE) * grid.resolution_m
+
+    def clear(p: np.ndarray) -> np.ndarray:
+        rc = grid.world_to_cell(p)
+        return clearance[rc[:, 0], rc[:, 1]]
+
+    half_diag = float(np.hypot(0.5, 0.4))
+    # driving forward along a leg needs the half width plus margin; turning at a waypoint the half diagonal
     for a, b in itertools.pairwise(pts):
-        seg = shortest_path_length(grid, tuple(a), tuple(b), clearance_m=CLEARANCE_M)
-        assert seg < 1.12 * float(np.linalg.norm(b - a)) + 0.2  # straight legs, no detours
+        leg = a + np.linspace(0.0, 1.0, 200)[:, None] * (b - a)
+        assert clear(leg).min() > 0.6, f"leg {a} -> {b} passes too close to an obstacle"
+    assert clear(pts).min() > half_diag + 0.1

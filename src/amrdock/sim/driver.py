@@ -15,13 +15,16 @@ from amrdock.sim.simulator import Simulator
 
 __all__ = ["RouteDriver"]
 
+TURN_IN_PLACE_RAD = 0.25
+
 
 class RouteDriver:
-    """Drives through ``waypoints`` (map, m) and publishes ``/cmd_vel``.
+    """Drives the polyline ``waypoints`` (map, m) leg by leg and publishes ``/cmd_vel``.
 
-    Far from a waypoint it turns toward it and drives forward (differential
-    style); ``speed_mps`` caps the forward speed. ``done`` is set after the last
-    waypoint is reached within ``tolerance_m``.
+    On each leg the base faces along the leg, holds the line with a lateral
+    (omnidirectional) correction, and brakes within its acceleration limit so
+    it stops at the leg's end; there it turns in place toward the next leg.
+    ``speed_mps`` caps the forward speed. ``done`` is set at the last waypoint.
     """
 
     def __init__(
@@ -31,37 +34,58 @@ class RouteDriver:
         waypoints: Sequence[tuple[float, float]],
         *,
         speed_mps: float = 0.8,
-        tolerance_m: float = 0.15,
+        tolerance_m: float = 0.05,
         rate_hz: float = 20.0,
     ) -> None:
         self.name = "route_driver"
         self.sim, self.bus = sim, bus
-        self.waypoints = np.asarray(waypoints, dtype=np.float64).reshape(-1, 2)
+        start = sim.true_pose()
+        pts = np.asarray(waypoints, dtype=np.float64).reshape(-1, 2)
+        self.waypoints = np.vstack([[start.x, start.y], pts])
         self.speed, self.tol = speed_mps, tolerance_m
         self.period_ns = round(1e9 / rate_hz)
-        self.index = 0
-        self.done = len(self.waypoints) == 0
+        self.leg = 0  # driving from waypoints[leg] to waypoints[leg + 1]
+        self.done = len(pts) == 0
         self.trace: list[tuple[float, float, float]] = []
         bus.advertise("/cmd_vel", Twist)
+
+    def _publish(self, vx: float, vy: float, wz: float) -> None:
+        self.bus.publish("/cmd_vel", Twist(Vector3(vx, vy, 0.0), Vector3(0.0, 0.0, wz)))
 
     def tick(self, now_ns: int) -> None:
         pose = self.sim.true_pose()
         self.trace.append((pose.x, pose.y, pose.yaw))
         if self.done:
-            self.bus.publish("/cmd_vel", Twist())
+            self._publish(0.0, 0.0, 0.0)
             return
-        tx, ty = self.waypoints[self.index]
-        dx, dy = tx - pose.x, ty - pose.y
-        dist = math.hypot(dx, dy)
-        if dist < self.tol:
-            self.index += 1
-            self.done = self.index >= len(self.waypoints)
+        a, b = self.waypoints[self.leg], self.waypoints[self.leg + 1]
+        seg = b - a
+        length = float(np.hypot(*seg))
+        if length < 1e-9:
+            self._advance()
             return
-        heading_err = wrap_angle(math.atan2(dy, dx) - pose.yaw)
+        u = seg / length
+        rel = np.array([pose.x, pose.y]) - a
+        along = float(rel @ u)
+        cross = float(u[0] * rel[1] - u[1] * rel[0])  # left of the leg is positive
+        remaining = length - along
         lim = self.sim.robot.limits
-        wz = max(-lim.max_vel_theta, min(lim.max_vel_theta, 1.5 * heading_err))
-        # slow down for sharp turns and for the final waypoint
-        v = self.speed * max(0.0, math.cos(heading_err)) ** 2
-        if self.index == len(self.waypoints) - 1:
-            v = min(v, 0.6 * dist + 0.05)
-        self.bus.publish("/cmd_vel", Twist(Vector3(v, 0.0, 0.0), Vector3(0.0, 0.0, wz)))
+        heading_err = wrap_angle(math.atan2(u[1], u[0]) - pose.yaw)
+        wz = max(-lim.max_vel_theta, min(lim.max_vel_theta, 2.0 * heading_err))
+        if remaining < self.tol:
+            self._advance()
+            self._publish(0.0, 0.0, 0.0)
+            return
+        if abs(heading_err) > TURN_IN_PLACE_RAD:
+            self._publish(0.0, 0.0, wz)
+            return
+        brake = math.sqrt(2.0 * 0.8 * lim.acc_lim_x * max(remaining - self.tol, 0.0))
+        v_path = min(self.speed, brake, lim.max_vel_x)
+        v_lat = max(-lim.max_vel_y, min(lim.max_vel_y, -1.5 * cross))
+        # path-frame velocity -> base frame
+        c, s = math.cos(heading_err), math.sin(heading_err)
+        self._publish(c * v_path - s * v_lat, s * v_path + c * v_lat, wz)
+
+    def _advance(self) -> None:
+        self.leg += 1
+        self.done = self.leg >= len(self.waypoints) - 1

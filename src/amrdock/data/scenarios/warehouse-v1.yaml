@@ -32,7 +32,7 @@ world:
     - {name: bld_pillar_3, center: [30.0, 18.0], size: [0.4, 0.4, 3.0], kind: building}
     - {name: bld_pillar_4, center: [36.5, 18.0], size: [0.4, 0.4, 3.0], kind: building}
     - {name: bld_desk_1, center: [37.5, 9.0], size: [1.6, 0.8, 0.75], kind: clutter}
-    - {name: bld_desk_2, center: [38.8, 12.0], size: [0.8, 1.6, 0.75], yaw_deg: 10.0, kind: clutter}
+    - {name: bld_desk_2, center: [39.0, 8.4], size: [0.8, 1.6, 0.75], yaw_deg: 10.0, kind: clutter}
     - {name: bld_shelf_1, center: [27.0, 19.9], size: [1.6, 0.5, 2.0], kind: rack}
     - {name: bld_shelf_2, center: [39.4, 16.0], size: [0.5, 2.0, 2.0], kind: rack}
     - {name: bld_cabinet, center: [33.8, 12.8], size: [1.0, 0.6, 1.2], yaw_deg: -20.0, kind: clutter}
@@ -66,4 +66,4 @@ starts:
 routes:
   aisle: [[1.6, 10.35], [23.0, 10.35]]
   wall: [[24.8, 18.5], [24.8, 23.2], [1.5, 23.2]]
-  building: [[28.0, 4.5], [28.0, 9.0], [35.5, 9.5], [37.5, 11.0], [38.1, 14.0], [37.6, 16.5], [34.8, 19.9], [31.5, 19.9], [28.5, 16.8], [28.5, 15.3]]
+  building: [[28.0, 4.5], [28.0, 8.5], [32.0, 8.5], [32.0, 11.6], [36.0, 11.6], [38.3, 14.0], [38.0, 15.5], [35.2, 16.0], [35.0, 19.8], [31.5, 19.8], [28.5, 19.0], [28.5, 15.5]]
