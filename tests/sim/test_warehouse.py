@@ -43,6 +43,15 @@ def test_start_poses_are_at_the_thesis_path_lengths(warehouse: Scenario, grid, s
 def test_localization_routes_are_long_and_drivable(warehouse: Scenario, grid, route: str) -> None:
     pts = np.asarray(warehouse.routes[route])
     assert np.linalg.norm(np.diff(pts, axis=0), axis=1).sum() >= 20.0
+    _assert_drivable(grid, pts)
+
+
+def test_room_loop_is_drivable(room: Scenario, robot) -> None:
+    grid = world_map(build_world(room, robot), room.world.size, resolution_m=0.05)
+    _assert_drivable(grid, np.asarray(room.routes["loop"]))
+
+
+def _assert_drivable(grid, pts: np.ndarray) -> None:
     clearance = ndimage.distance_transform_edt(grid.data == FREE) * grid.resolution_m
 
     def clear(p: np.ndarray) -> np.ndarray:

@@ -32,7 +32,7 @@ starts:
   center: [5.0, 4.0, 180.0]
   room_east: [8.0, 4.0, 90.0]
 routes:
-  loop: [[5.0, 4.0], [7.5, 2.5], [7.5, 5.5], [4.0, 6.0], [2.5, 4.0], [4.0, 2.0], [5.0, 4.0]]
+  loop: [[5.0, 4.0], [7.3, 2.6], [7.4, 4.4], [6.8, 6.6], [4.0, 6.4], [2.5, 4.0], [4.0, 2.0], [5.0, 4.0]]
 noise:
   lidar: {range_std_m: 0.01, dropout_prob: 0.002, sweep_chunks: 2}
   camera: {pixel_std: 2.0, blur_sigma_px: 0.0, shadows: false}
