@@ -8,6 +8,7 @@ import math
 import types
 import typing
 from collections.abc import Mapping
+from importlib import resources
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -17,7 +18,7 @@ from amrdock.errors import ConfigError
 
 T = TypeVar("T")
 
-__all__ = ["from_mapping", "read_yaml", "rule"]
+__all__ = ["builtin_ids", "from_mapping", "read_builtin_or_file", "read_yaml", "rule"]
 
 
 def rule(
@@ -47,6 +48,29 @@ def read_yaml(path: str | Path) -> Any:
         mark = getattr(exc, "problem_mark", None)
         where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark is not None else ""
         raise ConfigError(str(p), "", f"invalid YAML{where}: {exc}") from exc
+
+
+def builtin_ids(folder: str) -> tuple[str, ...]:
+    """Ids of the built-in YAML files in ``amrdock/data/<folder>``."""
+    root = resources.files("amrdock") / "data" / folder
+    return tuple(sorted(p.name[: -len(".yaml")] for p in root.iterdir() if p.name.endswith(".yaml")))
+
+
+def read_builtin_or_file(id_or_path: str | Path, folder: str, kind: str) -> tuple[Any, str]:
+    """YAML of a built-in (by id, from ``amrdock/data/<folder>``) or of a file (by path).
+
+    Returns:
+        ``(data, file)`` where ``file`` names the source for error messages.
+    """
+    text = str(id_or_path)
+    known = builtin_ids(folder)
+    if text in known:
+        with resources.as_file(resources.files("amrdock") / "data" / folder / f"{text}.yaml") as p:
+            return read_yaml(p), f"<builtin {kind} {text}>"
+    if not Path(text).is_file():
+        names = ", ".join(known)
+        raise ConfigError(text, "", f"no such {kind} file, and not a built-in id (built-ins: {names})")
+    return read_yaml(text), text
 
 
 def _join(prefix: str, key: str | int) -> str:

@@ -12,10 +12,9 @@ import enum
 import math
 import re
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 
-from amrdock.config._validate import from_mapping, read_yaml, rule
+from amrdock.config._validate import builtin_ids, from_mapping, read_builtin_or_file, rule
 from amrdock.errors import ConfigError, ScenarioError
 from amrdock.geometry.se2 import SE2
 from amrdock.geometry.se3 import SE3
@@ -40,12 +39,7 @@ __all__ = [
 ]
 
 ID_PATTERN = re.compile(r"^[a-z][a-z0-9_]*-v[0-9]+$")
-def _builtin_ids() -> tuple[str, ...]:
-    folder = resources.files("amrdock") / "data" / "scenarios"
-    return tuple(sorted(p.name[: -len(".yaml")] for p in folder.iterdir() if p.name.endswith(".yaml")))
-
-
-BUILTIN_SCENARIOS = _builtin_ids()  # every YAML in amrdock/data/scenarios
+BUILTIN_SCENARIOS = builtin_ids("scenarios")  # every YAML in amrdock/data/scenarios
 
 
 class ObstacleKind(enum.Enum):
@@ -307,19 +301,7 @@ def load_scenario(id_or_path: str | Path) -> Scenario:
     Raises:
         ConfigError: naming the file, the dotted key and the rule broken.
     """
-    text = str(id_or_path)
-    if text in BUILTIN_SCENARIOS:
-        ref = resources.files("amrdock") / "data" / "scenarios" / f"{text}.yaml"
-        with resources.as_file(ref) as p:
-            data = read_yaml(p)
-        file = f"<builtin scenario {text}>"
-    else:
-        p = Path(text)
-        if not p.is_file():
-            known = ", ".join(BUILTIN_SCENARIOS)
-            raise ConfigError(text, "", f"no such scenario file, and not a built-in id (built-ins: {known})")
-        data = read_yaml(p)
-        file = str(p)
+    data, file = read_builtin_or_file(id_or_path, "scenarios", "scenario")
     sc = from_mapping(Scenario, data, file=file)
     _check_world(sc, file)
     return sc

@@ -4,13 +4,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
-from amrdock.config._validate import from_mapping, read_yaml, rule
-from amrdock.errors import ConfigError
+from amrdock.config._validate import builtin_ids, from_mapping, read_builtin_or_file, rule
 from amrdock.geometry.se3 import SE3, rpy_to_matrix
 
 __all__ = ["CameraSpec", "ImuSpec", "LidarSpec", "Limits", "RobotDescription", "load_robot"]
@@ -141,21 +139,10 @@ class RobotDescription:
         return np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]])
 
 
-BUILTIN_ROBOTS = ("amr-v1",)
+BUILTIN_ROBOTS = builtin_ids("robots")
 
 
 def load_robot(id_or_path: str | Path) -> RobotDescription:
     """Load a built-in robot by id (``amr-v1``) or any robot YAML by path."""
-    text = str(id_or_path)
-    if text in BUILTIN_ROBOTS:
-        ref = resources.files("amrdock") / "data" / "robots" / f"{text}.yaml"
-        with resources.as_file(ref) as p:
-            data = read_yaml(p)
-            file = f"<builtin robot {text}>"
-    else:
-        p = Path(text)
-        if not p.is_file():
-            raise ConfigError(text, "", f"no such robot file, and not a built-in id ({BUILTIN_ROBOTS})")
-        data = read_yaml(p)
-        file = str(p)
+    data, file = read_builtin_or_file(id_or_path, "robots", "robot")
     return from_mapping(RobotDescription, data, file=file)
