@@ -15,6 +15,7 @@ ALLOWED = {
     "matplotlib": ("eval",),
     "rclpy": (),
     "rosbags": ("runtime",),
+    "pupil_apriltags": ("perception",),
 }
 CORE = (
     "geometry",

@@ -18,7 +18,7 @@ EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
 def _add_bench(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("bench", help="run a benchmark (contract: BENCHMARKS.md)")
-    p.add_argument("experiment", choices=["sim", "merge"])
+    p.add_argument("experiment", choices=["sim", "merge", "markers"])
     p.add_argument("--trials", type=int, default=None)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=1, help="parallel workers (trials are independent)")
@@ -126,7 +126,13 @@ def _cmd_bench(a: argparse.Namespace) -> int:
         print(f"  .. {msg}", file=sys.stderr, flush=True)
 
     scenario_id: str | None = None
-    if a.experiment == "sim":
+    summary: dict[str, object] | None = None
+    if a.experiment == "markers":
+        from amrdock.eval.bench_markers import markers_summary, run_markers_bench
+
+        rows = run_markers_bench(trials=a.trials or 5, seed=a.seed, progress=progress)
+        summary = markers_summary(rows)
+    elif a.experiment == "sim":
         from amrdock.eval.bench_sim import run_sim_bench
 
         sc = load_scenario(a.scenario or "warehouse-v1")
@@ -136,7 +142,7 @@ def _cmd_bench(a: argparse.Namespace) -> int:
         from amrdock.eval.bench_merge import run_merge_bench
 
         rows = run_merge_bench(trials=a.trials or 2000, seed=a.seed)
-    doc = make_document(a.experiment, rows, seed=a.seed, scenario=scenario_id)
+    doc = make_document(a.experiment, rows, seed=a.seed, scenario=scenario_id, summary=summary)
     if a.json is not None:  # write first: a table bug must not lose a measurement
         print(f"wrote {write_document(doc, a.json)}")
     print(format_table(doc))

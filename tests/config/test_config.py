@@ -151,7 +151,7 @@ def _scenario_file(tmp_path: Path, edit: str, replacement: str) -> Path:
             "must be > 0",
         ),
         ("kind: rack}", "kind: shelf}", "world.boxes[3].kind", "must be one of"),
-        ("type: aruco_single_v1, pose", "type: nope, pose", "docks", "not in dock_types"),
+        ("type: aruco_vee3_v1, pose", "type: nope, pose", "docks", "not in dock_types"),
         (
             "center: [5.0, 4.0, 180.0]",
             "center: [50.0, 4.0, 180.0]",

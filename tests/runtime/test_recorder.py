@@ -108,7 +108,9 @@ def test_custom_and_pose_types_record(tmp_path: Path) -> None:
     bus.advertise("/aruco_poses", PoseArray)
     pose = Pose(Point(0.1, -0.2, 1.0))
     with Recorder(tmp_path / "bag", bus):
-        bus.publish("/aruco_markers", ArucoMarkers(Header(Time(1, 5), "camera_optical"), (7, 8), (pose, pose)))
+        bus.publish(
+            "/aruco_markers", ArucoMarkers(Header(Time(1, 5), "camera_optical"), (7, 8), (pose, pose))
+        )
         bus.publish("/aruco_poses", PoseArray(Header(Time(1, 5), "camera_optical"), (pose,)))
     with AnyReader([tmp_path / "bag"]) as reader:  # types come from the bag itself
         msgs = {c.topic: reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages()}

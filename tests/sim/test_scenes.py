@@ -163,16 +163,18 @@ def test_rendered_marker_is_detected_with_its_id(room: Scenario, robot) -> None:
     session.bus.subscribe("/camera/image_raw", images.append)
     session.scheduler.run_for(0.1)
     session.close()
-    marker = room.dock_types["aruco_single_v1"].markers[0]
+    markers = room.dock_types[room.docks[0].type].markers
+    marker = markers[0]  # the centre marker
     det = cv2.aruco.ArucoDetector(
         cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, marker.dictionary)),
         cv2.aruco.DetectorParameters(),
     )
     gray = cv2.cvtColor(images[-1].data, cv2.COLOR_RGB2GRAY)
     corners, ids, _ = det.detectMarkers(gray)
-    assert ids is not None and ids.reshape(-1).tolist() == [marker.id]
-    # the marker is centred: staging is straight in front of the dock, camera at marker height
-    centre = corners[0].reshape(4, 2).mean(axis=0)
+    assert ids is not None and sorted(ids.reshape(-1).tolist()) == sorted(m.id for m in markers)
+    # the centre marker is centred: staging is straight in front of the dock, camera at marker height
+    k = ids.reshape(-1).tolist().index(marker.id)
+    centre = corners[k].reshape(4, 2).mean(axis=0)
     assert abs(centre[0] - 319.5) < 3 and abs(centre[1] - 239.5) < 3
 
 
@@ -231,7 +233,7 @@ def test_marker_stays_fully_in_view_from_3_m_to_docked(room: Scenario) -> None:
         session.close()
         corners, ids, _ = det.detectMarkers(cv2.cvtColor(images[0].data, cv2.COLOR_RGB2GRAY))
         assert ids is not None and marker.id in ids.reshape(-1), f"not detected {back_m} m behind contact"
-        c = corners[0].reshape(4, 2)
+        c = corners[ids.reshape(-1).tolist().index(marker.id)].reshape(4, 2)
         assert (c[:, 0] > 5).all() and (c[:, 0] < 634).all() and (c[:, 1] > 5).all() and (c[:, 1] < 474).all()
 
 

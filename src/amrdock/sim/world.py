@@ -251,6 +251,21 @@ def _add_dock(spec: mujoco.MjSpec, sc: Scenario, index: int) -> None:
             conaffinity=0,
             group=GROUP_NOT_IN_LIDAR_PLANE,
         )
+        # a thin plate behind every marker holds it (angled wings would float otherwise);
+        # inset so that its edges never show beside the marker's quiet zone
+        plate = pose * SE3(np.eye(3), np.array([0.0, 0.0, -0.006]))
+        inset = min(0.01, mk.quiet_zone_m / 2)
+        body.add_geom(
+            name=f"{name}_plate",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[side / 2 - inset, side / 2 - inset, 0.005],
+            pos=[float(v) for v in plate.translation],
+            quat=mj_quat(plate.rotation),
+            rgba=[0.9, 0.9, 0.9, 1],
+            contype=0,
+            conaffinity=0,
+            group=GROUP_NOT_IN_LIDAR_PLANE,
+        )
 
 
 def build_world(sc: Scenario, robot: RobotDescription, *, shadows: bool | None = None) -> BuiltWorld:

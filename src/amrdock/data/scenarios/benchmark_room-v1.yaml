@@ -16,9 +16,16 @@ world:
     - {name: shelf_n, center: [3.5, 7.6], size: [3.0, 0.6, 1.8], kind: rack}
     - {name: pallet_s, center: [4.0, 0.6], size: [1.2, 0.8, 0.9], kind: pallet}
 dock_types:
-  aruco_single_v1:
+  aruco_vee3_v1:
+    # amrdock's default dock: a 0.18 m DICT_5X5_250 marker (id 7) flat on the backboard between
+    # two 0.18 m wings (ids 8, 9) turned 45 deg toward the approach axis (a concave "V"). The
+    # angled wings make yaw observable head-on and the rig has no planar flip; chosen by
+    # measurement (amrdock.eval.bench_markers, see the perception report). Wing centres at
+    # y = +-0.32 m; each wing's inner edge touches the backboard face.
     markers:
-      - {id: 7, dictionary: DICT_5X5_250, size_m: 0.15, quiet_zone_m: 0.03, xyz: [0.002, 0.0, 0.35], rpy_deg: [90.0, 0.0, 90.0]}
+      - {id: 7, dictionary: DICT_5X5_250, size_m: 0.18, quiet_zone_m: 0.03, xyz: [0.002, 0.0, 0.35], rpy_deg: [90.0, 0.0, 90.0]}
+      - {id: 8, dictionary: DICT_5X5_250, size_m: 0.18, quiet_zone_m: 0.03, xyz: [0.102, 0.32, 0.35], rpy_deg: [90.0, 0.0, 45.0]}
+      - {id: 9, dictionary: DICT_5X5_250, size_m: 0.18, quiet_zone_m: 0.03, xyz: [0.102, -0.32, 0.35], rpy_deg: [90.0, 0.0, 135.0]}
     contact_in_dock: [0.90, 0.0, 180.0]
     staging_offset_m: 1.0
     width_m: 0.9
@@ -26,7 +33,7 @@ dock_types:
     lip_length_m: 0.45
     lip_height_m: 0.03
 docks:
-  - {id: dock_1, type: aruco_single_v1, pose: [0.3, 4.0, 0.0]}
+  - {id: dock_1, type: aruco_vee3_v1, pose: [0.3, 4.0, 0.0]}
 starts:
   staging: [2.2, 4.0, 180.0]
   center: [5.0, 4.0, 180.0]

@@ -50,13 +50,20 @@ world:
     - {name: worker_2, center: [24.0, 18.0]}
     - {name: worker_3, center: [36.0, 5.0], waypoints: [[36.0, 1.0], [31.0, 1.0]], speed_mps: 0.8}
 dock_types:
-  aruco_single_v1:
+  aruco_vee3_v1:
+    # amrdock's default dock: a 0.18 m DICT_5X5_250 marker (id 7) flat on the backboard between
+    # two 0.18 m wings (ids 8, 9) turned 45 deg toward the approach axis (a concave "V"). The
+    # angled wings make yaw observable head-on and the rig has no planar flip; chosen by
+    # measurement (amrdock.eval.bench_markers, see the perception report). Wing centres at
+    # y = +-0.32 m; each wing's inner edge touches the backboard face.
     markers:
-      - {id: 7, dictionary: DICT_5X5_250, size_m: 0.15, quiet_zone_m: 0.03, xyz: [0.002, 0.0, 0.35], rpy_deg: [90.0, 0.0, 90.0]}
+      - {id: 7, dictionary: DICT_5X5_250, size_m: 0.18, quiet_zone_m: 0.03, xyz: [0.002, 0.0, 0.35], rpy_deg: [90.0, 0.0, 90.0]}
+      - {id: 8, dictionary: DICT_5X5_250, size_m: 0.18, quiet_zone_m: 0.03, xyz: [0.102, 0.32, 0.35], rpy_deg: [90.0, 0.0, 45.0]}
+      - {id: 9, dictionary: DICT_5X5_250, size_m: 0.18, quiet_zone_m: 0.03, xyz: [0.102, -0.32, 0.35], rpy_deg: [90.0, 0.0, 135.0]}
     contact_in_dock: [0.90, 0.0, 180.0]
     staging_offset_m: 1.0
 docks:
-  - {id: dock_main, type: aruco_single_v1, pose: [20.0, 0.3, 90.0]}
+  - {id: dock_main, type: aruco_vee3_v1, pose: [20.0, 0.3, 90.0]}
 starts:
   front_right: [20.8, 2.8, -90.0]
   front_near: [20.0, 5.2, -90.0]

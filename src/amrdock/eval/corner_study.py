@@ -1,0 +1,329 @@
+"""Corner accuracy of marker detectors, and contact accuracy of dock designs, on rendered frames.
+
+For robot poses in front of a dock, the simulator renders the onboard camera
+(with the scenario's pixel noise); the true marker corners are the dock's
+marker corners (scenario geometry) projected with the true camera pose
+(:meth:`Simulator.camera_optical_in_map`) and the exact intrinsics. Every
+detector sees the same frames. Reported per detector and distance band:
+detection rate, corner error ``|detected - true|`` (px), the mean inward
+bias (px, positive = toward the marker centre) and the apparent scale error
+(%, positive = marker looks larger), and the full-frame detection time.
+:func:`run_dock_design_study` compares candidate dock marker layouts by their
+per-frame (unfiltered) contact error; it chose the default ``aruco_vee3_v1``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, replace
+from functools import partial
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from amrdock.config.scenario import MarkerSpec, Scenario
+from amrdock.description import load_robot
+from amrdock.errors import AmrdockError
+from amrdock.eval.stats import distribution
+from amrdock.geometry.se2 import SE2
+from amrdock.geometry.se3 import SE3
+from amrdock.messages import Image
+from amrdock.perception.camera import PinholeCamera
+from amrdock.perception.detector import (
+    CornerRefinement,
+    MarkerDetector,
+    OpenCVDetector,
+    make_detector,
+    to_gray,
+)
+from amrdock.perception.dock_pose import DockPoseEstimator
+from amrdock.perception.docks import dock_database_from_scenario
+from amrdock.perception.pose import marker_object_points
+from amrdock.sim.session import make_session
+from amrdock.sim.simulator import SimOptions
+
+__all__ = ["DEFAULT_METHODS", "CornerFrame", "render_frames", "run_corner_study", "true_corners"]
+
+F64 = NDArray[np.float64]
+
+DEFAULT_METHODS: tuple[str, ...] = (
+    "opencv_none",
+    "opencv_subpix",
+    "opencv_contour",
+    "opencv_apriltag",
+    "apriltag3",
+    "opencv_edge",
+)
+
+
+def subpix_window_methods(
+    windows: Sequence[float] = (0.3, 0.5, 0.8, 1.2),
+) -> dict[str, Callable[[str], MarkerDetector]]:
+    """``CORNER_REFINE_SUBPIX`` with each relative window (fraction of a cell), for tuning."""
+
+    def factory(rel: float) -> Callable[[str], MarkerDetector]:
+        def make(dictionary: str) -> MarkerDetector:
+            return OpenCVDetector(
+                dictionary,
+                CornerRefinement.SUBPIX,
+                name=f"subpix_{rel:g}",
+                subpix_rel_win=rel,
+                subpix_max_win_px=int(max(10, round(30 * rel))),
+            )
+
+        return make
+
+    return {f"subpix_{w:g}": factory(w) for w in windows}
+
+
+@dataclass(frozen=True, slots=True)
+class CornerFrame:
+    """One rendered frame: grey image, the true base and camera poses (map) and the true
+    corners by marker id."""
+
+    gray: NDArray[np.uint8]
+    base_in_map: SE2
+    camera_in_map: SE3
+    distance_m: float  # camera to the dock's first marker
+    corners_true: Mapping[int, F64]  # id -> (4, 2) px, only markers fully inside the image
+
+
+def true_corners(scenario: Scenario, camera_in_map: SE3, camera: PinholeCamera) -> dict[int, F64]:
+    """True corners ``(4, 2)`` (px) of every marker of the first dock that faces the camera
+    and lies fully inside the image (4 px margin)."""
+    dock = scenario.docks[0]
+    dtype = scenario.dock_types[dock.type]
+    d = dock.pose_se2
+    dock3 = SE3.from_xyz_rpy((d.x, d.y, 0.0), (0.0, 0.0, d.yaw))
+    out: dict[int, F64] = {}
+    cam_inv = camera_in_map.inverse()
+    for mk in dtype.markers:
+        in_cam = cam_inv * dock3 * mk.in_dock
+        if in_cam.translation[2] <= 0.05 or (in_cam.rotation[:, 2] @ in_cam.translation) >= 0.0:
+            continue  # behind the camera or seen from the back
+        uv = camera.project(in_cam.apply(marker_object_points(mk.size_m)))
+        margin = 4.0
+        if (
+            (uv[:, 0] >= margin).all()
+            and (uv[:, 0] <= camera.width - 1 - margin).all()
+            and (uv[:, 1] >= margin).all()
+            and (uv[:, 1] <= camera.height - 1 - margin).all()
+        ):
+            out[mk.id] = uv
+    return out
+
+
+def study_poses(scenario: Scenario, rng: np.random.Generator, n: int) -> list[SE2]:
+    """``n`` base poses 0.25-2.5 m behind the contact, up to 20 deg off the dock axis,
+    yawed at the dock's markers within +-3 deg."""
+    contact = scenario.contact_in_map()
+    dock = scenario.docks[0].pose_se2
+    poses: list[SE2] = []
+    for _ in range(n):
+        s = float(rng.uniform(0.25, 2.5))
+        ang = math.radians(float(rng.uniform(-20.0, 20.0)))
+        p = contact * SE2(-s * math.cos(ang), s * math.sin(ang), 0.0)
+        # face the dock origin (the markers) from here
+        yaw = math.atan2(dock.y - p.y, dock.x - p.x) + math.radians(float(rng.uniform(-3.0, 3.0)))
+        poses.append(SE2(p.x, p.y, yaw))
+    return poses
+
+
+def render_frames(scenario: Scenario, poses: Sequence[SE2], *, seed: int) -> list[CornerFrame]:
+    """Render one noisy camera frame per base pose (static robot, scenario camera noise)."""
+    session = make_session(scenario, seed=seed, options=SimOptions(camera=True, start_pose=poses[0]))
+    images: list[Image] = []
+    session.bus.subscribe("/camera/image_raw", images.append)  # type: ignore[arg-type]
+    assert session.camera is not None
+    spec = session.sim.robot.camera
+    cam = PinholeCamera(spec.camera_matrix(), np.zeros(5), spec.width, spec.height)
+    dtype = scenario.dock_types[scenario.docks[0].type]
+    d = scenario.docks[0].pose_se2
+    m0 = SE3.from_xyz_rpy((d.x, d.y, 0.0), (0.0, 0.0, d.yaw)) * dtype.markers[0].in_dock
+    frames: list[CornerFrame] = []
+    try:
+        for pose in poses:
+            session.sim.set_pose(pose)
+            session.camera.tick(session.sim.now_ns)
+            cam_in_map = session.sim.camera_optical_in_map()
+            dist = float(np.linalg.norm(m0.translation - cam_in_map.translation))
+            frames.append(
+                CornerFrame(
+                    to_gray(images[-1].data), pose, cam_in_map, dist, true_corners(scenario, cam_in_map, cam)
+                )
+            )
+    finally:
+        session.close()
+    return frames
+
+
+def _corner_stats(det: F64, true: F64) -> tuple[F64, float, float]:
+    err = det - true
+    c = true.mean(axis=0)
+    radial_out = (true - c) / np.linalg.norm(true - c, axis=1, keepdims=True)
+    inward = -float(np.mean(np.sum(err * radial_out, axis=1)))
+    scale = float(
+        np.linalg.norm(det - det.mean(axis=0), axis=1).mean() / np.linalg.norm(true - c, axis=1).mean()
+    )
+    return np.linalg.norm(err, axis=1), inward, 100.0 * (scale - 1.0)
+
+
+def run_corner_study(
+    scenario: Scenario,
+    *,
+    methods: Mapping[str, Callable[[str], MarkerDetector]] | Sequence[str] = DEFAULT_METHODS,
+    frames: int = 60,
+    seed: int = 0,
+    bands_m: Sequence[tuple[float, float]] = ((0.0, 1.2), (1.2, 2.2), (2.2, 4.0)),
+    progress: Callable[[str], None] | None = None,
+) -> list[dict[str, Any]]:
+    """Rows keyed by ``method`` and ``condition`` (distance band, camera to marker, plus ``all``)."""
+    rng = np.random.default_rng(seed)
+    rendered = render_frames(scenario, study_poses(scenario, rng, frames), seed=seed)
+    dictionary = scenario.dock_types[scenario.docks[0].type].markers[0].dictionary
+    factories: dict[str, Callable[[str], MarkerDetector]] = (
+        dict(methods) if isinstance(methods, Mapping) else {m: partial(make_detector, m) for m in methods}
+    )
+    rows: list[dict[str, Any]] = []
+    for name, factory in factories.items():
+        try:
+            detector = factory(dictionary)
+        except AmrdockError as exc:  # a method that cannot read this dictionary is reported, not fatal
+            rows.append({"method": name, "condition": "all", "error": str(exc)})
+            continue
+        per: list[tuple[float, F64, float, float]] = []  # distance, |err| (4,), inward, scale
+        expected = 0
+        found = 0
+        times: list[float] = []
+        for fr in rendered:
+            t0 = time.perf_counter()
+            dets = detector.detect(fr.gray)
+            times.append(1e3 * (time.perf_counter() - t0))
+            byid = {d.marker_id: d for d in dets}
+            for mid, true in fr.corners_true.items():
+                expected += 1
+                if mid in byid:
+                    found += 1
+                    e, inward, scale = _corner_stats(byid[mid].corners_px, true)
+                    per.append((fr.distance_m, e, inward, scale))
+        for label, (lo, hi) in [
+            ("all", (0.0, math.inf)),
+            *((f"{a:.1f}-{b:.1f}m", (a, b)) for a, b in bands_m),
+        ]:
+            sel = [p for p in per if lo <= p[0] < hi]
+            n_true = sum(len(fr.corners_true) for fr in rendered if lo <= fr.distance_m < hi)
+            rows.append(
+                {
+                    "method": name,
+                    "condition": label,
+                    "markers": n_true,
+                    "detect_rate": (len(sel) / n_true) if n_true else float("nan"),
+                    "corner_err_px": distribution(np.concatenate([p[1] for p in sel]) if sel else []),
+                    "inward_bias_px": float(np.mean([p[2] for p in sel])) if sel else float("nan"),
+                    "scale_err_pct": distribution([p[3] for p in sel], absolute=False),
+                    **({"detect_full_ms": distribution(times)} if label == "all" else {}),
+                }
+            )
+        if progress is not None:
+            progress(f"{name}: {found}/{expected} markers")
+    return rows
+
+
+# ----------------------------------------------------------------------------- dock designs
+def _marker(mid: int, size_m: float, y_m: float, wing_deg: float = 0.0, quiet_m: float = 0.03) -> MarkerSpec:
+    """A DICT_5X5_250 marker at height 0.35 m, ``y_m`` across the dock, turned ``wing_deg``
+    toward the dock axis with its inner edge on the backboard face."""
+    cells = 7
+    half = size_m / 2 + math.ceil(quiet_m / (size_m / cells) - 1e-9) * size_m / cells
+    x = 0.002 + half * abs(math.sin(math.radians(wing_deg)))
+    yaw = 90.0 - math.copysign(wing_deg, y_m) if y_m else 90.0
+    return MarkerSpec(
+        id=mid,
+        dictionary="DICT_5X5_250",
+        size_m=size_m,
+        quiet_zone_m=quiet_m,
+        xyz=(x, y_m, 0.35),
+        rpy_deg=(90.0, 0.0, yaw),
+    )
+
+
+CANDIDATE_DOCKS: dict[str, tuple[MarkerSpec, ...]] = {
+    "single_0.15 (thesis)": (_marker(7, 0.15, 0.0),),
+    "single_0.25": (_marker(7, 0.25, 0.0),),
+    "board3_0.15 coplanar": (_marker(7, 0.15, 0.0), _marker(8, 0.15, 0.25), _marker(9, 0.15, -0.25)),
+    "board3_0.20 coplanar": (_marker(7, 0.2, 0.0), _marker(8, 0.2, 0.3), _marker(9, 0.2, -0.3)),
+    "vee2_0.15 30deg": (_marker(8, 0.15, 0.2, 30), _marker(9, 0.15, -0.2, 30)),
+    "vee2_0.20 45deg": (_marker(8, 0.2, 0.17, 45), _marker(9, 0.2, -0.17, 45)),
+    "vee3_0.15 30deg": (_marker(7, 0.15, 0.0), _marker(8, 0.15, 0.28, 30), _marker(9, 0.15, -0.28, 30)),
+    "vee3_0.15 45deg": (_marker(7, 0.15, 0.0), _marker(8, 0.15, 0.27, 45), _marker(9, 0.15, -0.27, 45)),
+    "vee3_0.15 60deg": (_marker(7, 0.15, 0.0), _marker(8, 0.15, 0.27, 60), _marker(9, 0.15, -0.27, 60)),
+    "vee3_0.18 45deg (default)": (
+        _marker(7, 0.18, 0.0),
+        _marker(8, 0.18, 0.32, 45),
+        _marker(9, 0.18, -0.32, 45),
+    ),
+}
+
+
+def run_dock_design_study(
+    base: Scenario,
+    *,
+    designs: Mapping[str, tuple[MarkerSpec, ...]] = CANDIDATE_DOCKS,
+    frames: int = 60,
+    seed: int = 0,
+    detector: str = "opencv_edge",
+) -> list[dict[str, Any]]:
+    """Per-frame (unfiltered) contact error of each dock design, rows keyed by ``dock`` and
+    ``condition``: ``static`` (staging pose jittered by 2 cm / 1 deg) and ``moving`` (the
+    markers bench's line, 1-2.5 m at 10 deg, as static frames). Planar joint fit of all
+    detected markers, the lowest-error solution (no temporal help: flips count)."""
+    robot = load_robot(base.robot)
+    spec = robot.camera
+    cam = PinholeCamera(spec.camera_matrix(), np.zeros(5), spec.width, spec.height)
+    rows: list[dict[str, Any]] = []
+    for name, markers in designs.items():
+        dtype = replace(base.dock_types[base.docks[0].type], markers=markers)
+        sc = replace(base, dock_types={"candidate": dtype}, docks=(replace(base.docks[0], type="candidate"),))
+        rig = dock_database_from_scenario(sc).dock(sc.docks[0].id)[1].rig()
+        est = DockPoseEstimator(rig, cam, spec.optical_in_base)
+        det = make_detector(detector, markers[0].dictionary)
+        rng = np.random.default_rng(seed)
+        contact = sc.contact_in_map()
+        stage = sc.staging_in_map()
+        static = []
+        for _ in range(frames):
+            dx, dy = (float(v) for v in rng.uniform(-0.02, 0.02, 2))
+            static.append(stage * SE2(dx, dy, math.radians(float(rng.uniform(-1.0, 1.0)))))
+        moving = []
+        for s in np.linspace(1.0, 2.5, frames):
+            p = contact * SE2(-s * math.cos(math.radians(10.0)), s * math.sin(math.radians(10.0)), 0.0)
+            moving.append(SE2(p.x, p.y, math.pi + math.radians(float(rng.uniform(-2.0, 2.0)))))
+        for condition, poses in (("static", static), ("moving", moving)):
+            pos, yaw, times = [], [], []
+            for fr in render_frames(sc, poses, seed=seed + 1):
+                t0 = time.perf_counter()
+                cands = est.measure(det.detect(fr.gray), fr.base_in_map)
+                times.append(1e3 * (time.perf_counter() - t0))
+                if not cands:
+                    pos.append(math.inf)
+                    yaw.append(math.inf)
+                    continue
+                err = contact.inverse() * SE2.from_array(cands[0].z)
+                pos.append(1e3 * math.hypot(err.x, err.y))
+                yaw.append(math.degrees(err.yaw))
+            rows.append(
+                {
+                    "dock": name,
+                    "condition": condition,
+                    "markers": len(markers),
+                    "detect_rate": float(np.mean(np.isfinite(pos))),
+                    "dock_pos_err_mm": distribution(pos),
+                    "dock_yaw_err_deg": distribution(yaw),
+                    "flips": int(np.sum(np.abs(np.asarray(yaw)) > 5.0)),
+                    "frame_ms": distribution(times),
+                }
+            )
+    return rows

@@ -1,0 +1,1 @@
+"""Tests of amrdock.perception (real OpenCV, real MuJoCo renders, real photos)."""
