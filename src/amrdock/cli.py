@@ -18,7 +18,7 @@ EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
 def _add_bench(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("bench", help="run a benchmark (contract: BENCHMARKS.md)")
-    p.add_argument("experiment", choices=["sim", "merge", "markers"])
+    p.add_argument("experiment", choices=["sim", "merge", "markers", "corners", "dock_designs"])
     p.add_argument("--trials", type=int, default=None)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=1, help="parallel workers (trials are independent)")
@@ -132,6 +132,15 @@ def _cmd_bench(a: argparse.Namespace) -> int:
 
         rows = run_markers_bench(trials=a.trials or 5, seed=a.seed, progress=progress)
         summary = markers_summary(rows)
+    elif a.experiment in ("corners", "dock_designs"):
+        from amrdock.eval.corner_study import run_corner_comparison, run_dock_design_study
+
+        sc = load_scenario(a.scenario or "benchmark_room-v1")
+        scenario_id = sc.id
+        if a.experiment == "corners":
+            rows = run_corner_comparison(sc, frames=a.trials or 60, seed=a.seed, progress=progress)
+        else:
+            rows = run_dock_design_study(sc, frames=a.trials or 60, seed=a.seed)
     elif a.experiment == "sim":
         from amrdock.eval.bench_sim import run_sim_bench
 

@@ -45,7 +45,15 @@ from amrdock.perception.pose import marker_object_points
 from amrdock.sim.session import make_session
 from amrdock.sim.simulator import SimOptions
 
-__all__ = ["DEFAULT_METHODS", "CornerFrame", "render_frames", "run_corner_study", "true_corners"]
+__all__ = [
+    "DEFAULT_METHODS",
+    "CornerFrame",
+    "render_frames",
+    "run_corner_comparison",
+    "run_corner_study",
+    "true_corners",
+    "with_dictionary",
+]
 
 F64 = NDArray[np.float64]
 
@@ -233,6 +241,31 @@ def run_corner_study(
 
 
 # ----------------------------------------------------------------------------- dock designs
+def with_dictionary(scenario: Scenario, dictionary: str) -> Scenario:
+    """``scenario`` with every dock marker printed from ``dictionary`` (same ids, sizes, poses)."""
+    types = {
+        name: replace(dt, markers=tuple(replace(m, dictionary=dictionary) for m in dt.markers))
+        for name, dt in scenario.dock_types.items()
+    }
+    return replace(scenario, dock_types=types)
+
+
+def run_corner_comparison(
+    scenario: Scenario, *, frames: int = 60, seed: int = 0, progress: Callable[[str], None] | None = None
+) -> list[dict[str, Any]]:
+    """:func:`run_corner_study` on the scenario's own markers and again with the markers
+    printed as AprilTag 36h11 (so that AprilTag 3 competes on the same poses); every row
+    gets a ``dictionary`` field."""
+    rows: list[dict[str, Any]] = []
+    own = scenario.dock_types[scenario.docks[0].type].markers[0].dictionary
+    for dictionary in dict.fromkeys((own, "DICT_APRILTAG_36h11")):
+        sc = scenario if dictionary == own else with_dictionary(scenario, dictionary)
+        for row in run_corner_study(sc, frames=frames, seed=seed, progress=progress):
+            if "error" not in row:
+                rows.append({"dictionary": dictionary, **row})
+    return rows
+
+
 def _marker(mid: int, size_m: float, y_m: float, wing_deg: float = 0.0, quiet_m: float = 0.03) -> MarkerSpec:
     """A DICT_5X5_250 marker at height 0.35 m, ``y_m`` across the dock, turned ``wing_deg``
     toward the dock axis with its inner edge on the backboard face."""
