@@ -28,3 +28,19 @@ def test_bad_scenario_file_exits_1_with_file_and_key(
 def test_urdf_to_stdout(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["urdf"]) == 0
     assert capsys.readouterr().out.startswith('<?xml version="1.0"?>\n<robot name="amr-v1">')
+
+
+def test_bench_corners_writes_the_contract_document(tmp_path: Path) -> None:
+    import json
+
+    out = tmp_path / "corners.json"
+    assert main(["bench", "corners", "--trials", "3", "--json", str(out)]) == 0
+    doc = json.loads(out.read_text())
+    assert doc["experiment"] == "corners" and doc["scenario"] == "benchmark_room-v1"
+    assert {"cpus", "python"} <= set(doc["machine"])
+    rows = {(r["method"], r["dictionary"]): r for r in doc["rows"] if r["condition"] == "all"}
+    none = rows[("opencv_none", "DICT_5X5_250")]["corner_err_px"]
+    edge = rows[("opencv_edge", "DICT_5X5_250")]["corner_err_px"]
+    assert set(edge) == {"n", "mean", "std", "p50", "p95", "max"}
+    assert edge["p50"] < none["p50"]
+    assert ("apriltag3", "DICT_APRILTAG_36h11") in rows
