@@ -18,13 +18,18 @@ EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
 def _add_bench(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("bench", help="run a benchmark (contract: BENCHMARKS.md)")
-    p.add_argument("experiment", choices=["sim", "merge", "markers", "corners", "dock_designs"])
+    p.add_argument(
+        "experiment",
+        choices=["sim", "merge", "markers", "corners", "dock_designs", "localization", "csail"],
+    )
     p.add_argument("--trials", type=int, default=None)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=1, help="parallel workers (trials are independent)")
     p.add_argument("--scenario", default=None, help="built-in id or scenario YAML path")
     p.add_argument("--json", type=Path, default=None, help="write the result document here")
     p.add_argument("--report", type=Path, default=None, help="folder for figures")
+    p.add_argument("--params", type=Path, default=None, help="ROS 2 parameter file for the stack")
+    p.add_argument("--data", type=Path, default=None, help="dataset folder (csail: mit_csail_2d)")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -50,6 +55,19 @@ def _parser() -> argparse.ArgumentParser:
     p = sub.add_parser("urdf", help="write the robot's URDF")
     p.add_argument("--robot", default="amr-v1")
     p.add_argument("out", type=Path, nargs="?", default=None, help="default: standard output")
+
+    p = sub.add_parser("localize", help="run a localizer over a CARMEN log on a nav2 map")
+    p.add_argument("--carmen", type=Path, required=True, help="raw CARMEN log (.clf or .log[.gz])")
+    p.add_argument("--map", type=Path, required=True, help="nav2 map YAML")
+    p.add_argument("--json", type=Path, required=True)
+    p.add_argument("--reference", type=Path, default=None, help="corrected log of the same run, to score")
+    p.add_argument("--localizer", choices=["amcl", "scan_matcher"], default="amcl")
+    p.add_argument("--params", type=Path, default=None, help="ROS 2 parameter file")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--odom-time-offset", type=float, default=0.0, help="s; odometry read at scan stamp + offset"
+    )
+    p.add_argument("--measurements", choices=["all", "held_out"], default="all")
 
     p = sub.add_parser("scenario", help="list or check scenarios")
     p.add_argument("scenario", nargs="?", default=None, help="check this id or file")
@@ -107,6 +125,29 @@ def _cmd_urdf(a: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_localize(a: argparse.Namespace) -> int:
+    from amrdock.eval.localize_carmen import localize_carmen
+    from amrdock.eval.report import write_document
+
+    doc = localize_carmen(
+        a.carmen,
+        a.map,
+        reference=a.reference,
+        localizer=a.localizer,
+        params_file=a.params,
+        seed=a.seed,
+        odom_time_offset_s=a.odom_time_offset,
+        measurements=a.measurements,
+    )
+    write_document(doc, a.json)
+    line = f"{doc['localizer']}: {doc['scans_used']} scans"
+    if "pos_err_m" in doc:
+        e = doc["pos_err_m"]
+        line += f", error vs reference p50 {100 * e['p50']:.1f} cm / p95 {100 * e['p95']:.1f} cm"
+    print(f"{line}; wrote {a.json}")
+    return EXIT_OK
+
+
 def _cmd_scenario(a: argparse.Namespace) -> int:
     from amrdock.config.scenario import BUILTIN_SCENARIOS, load_scenario
 
@@ -132,6 +173,26 @@ def _cmd_bench(a: argparse.Namespace) -> int:
 
         rows = run_markers_bench(trials=a.trials or 5, seed=a.seed, progress=progress)
         summary = markers_summary(rows)
+    elif a.experiment == "localization":
+        from amrdock.eval.bench_localization import run_localization_bench
+
+        sc = load_scenario(a.scenario or "warehouse-v1")
+        scenario_id = sc.id
+        rows = run_localization_bench(
+            sc,
+            trials=a.trials or 3,
+            seed=a.seed,
+            report_dir=a.report,
+            progress=progress,
+            params_file=a.params,
+        )
+    elif a.experiment == "csail":
+        from amrdock.eval.localize_carmen import run_csail_bench
+
+        data = a.data or Path("../shared/testdata/mit_csail_2d")  # beside a checkout of the repo
+        if not (data / "mit-csail.clf").is_file():
+            raise ConfigError(str(data), "--data", "needs mit-csail.clf and csail-corrected.log.gz")
+        rows = run_csail_bench(data, trials=a.trials or 3, seed=a.seed, progress=progress)
     elif a.experiment in ("corners", "dock_designs"):
         from amrdock.eval.corner_study import run_corner_comparison, run_dock_design_study
 
@@ -164,6 +225,7 @@ COMMANDS = {
     "urdf": _cmd_urdf,
     "scenario": _cmd_scenario,
     "bench": _cmd_bench,
+    "localize": _cmd_localize,
 }
 
 

@@ -18,12 +18,13 @@ def world_map(
     world_size: tuple[float, float],
     *,
     resolution_m: float = 0.05,
-    z_min_m: float = 0.1,
-    z_max_m: float = 0.3,
+    z_min_m: float = 0.19,
+    z_max_m: float = 0.21,
     margin_m: float = 1.0,
 ) -> OccupancyGrid:
     """Rasterize every static box and cylinder that crosses the height band
-    ``[z_min_m, z_max_m]`` (default: the lidar plane) into an occupancy grid.
+    ``[z_min_m, z_max_m]`` (default: amr-v1's lidar plane at 0.2 m +- 1 cm, so the map holds
+    what the lidars see, not pallet bases below them) into an occupancy grid.
 
     Cells inside the world rectangle are free unless a geom covers their
     centre; cells outside it are unknown. Mannequins (mocap) and the robot are

@@ -1,0 +1,552 @@
+"""``amrdock bench localization``: the thesis's localization experiments (5.1) against ground truth.
+
+For every route (``static``, ``aisle``, ``wall``, ``building`` of the
+scenario) and trial, one simulation runs the real sensors: three lidars, the
+wheel odometry and the IMU. A scripted follower on ground truth drives the
+route at ``speed_mps`` (so that localization is measured apart from
+navigation); for ``static`` the robot stands still at one of the
+scenario's start poses. The stack under test, in sim time:
+
+* the EKF (``ekf_filter_node``) fuses ``/wheel/odom`` and ``/imu/data``;
+* every 40 ms the scan merger merges the latest three scans into the cloud
+  and the virtual scan, deskewed to that instant with the EKF's twist;
+* the four variants run side by side on the *same* data, each with its own
+  seeded generator:
+
+  - ``A_amcl_scan``: AMCL on the merged virtual scan;
+  - ``B_amcl_cloud``: AMCL on the merged cloud (points in the base frame);
+  - ``C_amcl_both``: AMCL on both, one sensor update per source in the same
+    filter update (the thesis's "both /scan and /cloud");
+  - ``D_scan_matcher``: the neo_localization2-style scan matcher on the cloud.
+
+All localizers start at the true start pose with a covariance of
+``init_std_m`` / ``init_std_deg`` and use the default parameters (the
+thesis's values) unless ``params`` names a ROS 2 parameter file. The map is
+the ground-truth occupancy grid at 0.05 m (walking people are not in it).
+
+Measured per row (``route`` x ``variant``):
+
+* ``pos_err_cm``, ``yaw_err_deg``: the pose the stack would use,
+  ``map_to_odom * odom``, against ground truth, at every merge (25 Hz) from
+  the start (the robot first stands still for ``warmup_s`` = 2 s, which lets
+  the EKF learn the gyro bias);
+* ``cov_xx``, ``cov_yy`` (m^2), ``cov_yawyaw`` (rad^2): the published
+  covariance (what the thesis plotted), at every localizer update;
+* ``nees``: normalized estimation error squared of each published pose
+  against ground truth at its stamp, **divided by its 3 degrees of freedom**
+  (1 = honest covariance);
+* ``update_ms``: wall time of each localizer update (the merge excluded).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+from numpy.typing import NDArray
+
+from amrdock.config.scenario import Scenario
+from amrdock.errors import ConfigError
+from amrdock.eval.stats import distribution
+from amrdock.geometry.se2 import SE2, wrap_angle
+from amrdock.localization import (
+    Amcl,
+    AmclParams,
+    EkfParams,
+    Localizer,
+    NeoLocalizationParams,
+    Observation,
+    OdomEkf,
+    ScanMatcher,
+    beams_from_cloud,
+    beams_from_scan,
+    load_localization_params,
+)
+from amrdock.localization.params import tuned_amcl_params
+from amrdock.maps.grid import OccupancyGrid
+from amrdock.messages import Imu, LaserScan, Odometry
+from amrdock.runtime.bus import Bus
+from amrdock.scan.merge import MergerParams, ScanMerger
+from amrdock.sim.driver import RouteDriver
+from amrdock.sim.mapping import world_map
+from amrdock.sim.session import make_session
+from amrdock.sim.simulator import SimOptions, Simulator
+
+__all__ = [
+    "ALL_VARIANTS",
+    "ROUTES",
+    "TUNED_VARIANTS",
+    "VARIANTS",
+    "LocalizationHarness",
+    "lidar_plane_map",
+    "plot_localization_boxes",
+    "run_localization_bench",
+    "run_localization_trial",
+    "write_localization_report",
+]
+
+ROUTES = ("static", "aisle", "wall", "building")
+VARIANTS = ("A_amcl_scan", "B_amcl_cloud", "C_amcl_both", "D_scan_matcher")
+# extra rows: AMCL with amrdock's matched parameters (localization.params.tuned_amcl_params)
+TUNED_VARIANTS = ("A_amcl_scan_tuned", "B_amcl_cloud_tuned", "C_amcl_both_tuned")
+ALL_VARIANTS = VARIANTS + TUNED_VARIANTS
+METRICS = ("pos_err_cm", "yaw_err_deg", "cov_xx", "cov_yy", "cov_yawyaw", "nees", "update_ms")
+F64 = NDArray[np.float64]
+
+
+@dataclass
+class _Samples:
+    pos_err_cm: list[float] = field(default_factory=list)
+    yaw_err_deg: list[float] = field(default_factory=list)
+    cov_xx: list[float] = field(default_factory=list)
+    cov_yy: list[float] = field(default_factory=list)
+    cov_yawyaw: list[float] = field(default_factory=list)
+    nees: list[float] = field(default_factory=list)
+    update_ms: list[float] = field(default_factory=list)
+    modes: dict[str, int] = field(default_factory=dict)
+    particles: list[float] = field(default_factory=list)
+
+    def extend(self, other: _Samples) -> None:
+        for m in METRICS:
+            getattr(self, m).extend(getattr(other, m))
+        self.particles.extend(other.particles)
+        for k, v in other.modes.items():
+            self.modes[k] = self.modes.get(k, 0) + v
+
+
+def _nees(err: F64, cov: F64) -> float:
+    try:
+        return float(err @ np.linalg.solve(cov, err)) / 3.0
+    except np.linalg.LinAlgError:
+        return math.inf
+
+
+class LocalizationHarness:
+    """Scheduler component: EKF + merger + the localizers under test, with ground-truth scoring.
+
+    Subscribes to the sensors on ``bus``; every ``period_ns`` it merges the
+    latest scans (deskewed to now with the EKF twist), feeds every localizer
+    and scores them against ``sim.true_pose()`` (from ``score_from_s`` on).
+    """
+
+    def __init__(
+        self,
+        sim: Simulator,
+        bus: Bus,
+        localizers: Mapping[str, Localizer],
+        *,
+        ekf_params: EkfParams,
+        score_from_s: float,
+        period_ns: int = 40_000_000,
+    ) -> None:
+        self.name = "localization_harness"
+        self.sim = sim
+        self.period_ns = period_ns
+        self.ekf = OdomEkf(ekf_params, start_s=sim.now_ns * 1e-9)
+        robot = sim.robot
+        self.mounts = {lidar.name: lidar.mount for lidar in robot.lidars}
+        self.merger_params = MergerParams(deskew=True)
+        self.merger = ScanMerger(self.merger_params, self.mounts, footprint=robot.footprint())
+        self.localizers = dict(localizers)
+        self.samples = {name: _Samples() for name in self.localizers}
+        self.score_from_s = score_from_s
+        self._scans: dict[str, LaserScan] = {}
+        bus.subscribe("/wheel/odom", self._on_odom)
+        bus.subscribe("/imu/data", self._on_imu)
+        for lidar in robot.lidars:
+            bus.subscribe(f"/{lidar.name}/scan", self._on_scan)
+
+    def _on_odom(self, msg: object) -> None:
+        assert isinstance(msg, Odometry)
+        self.ekf.update_odometry(msg)
+
+    def _on_imu(self, msg: object) -> None:
+        assert isinstance(msg, Imu)
+        self.ekf.update_imu(msg)
+
+    def _on_scan(self, msg: object) -> None:
+        assert isinstance(msg, LaserScan)
+        self._scans[msg.header.frame_id] = msg
+
+    def observations(self, now_s: float) -> dict[str, Observation]:
+        """The variants' observations of the current merge (keys ``scan``, ``cloud``, ``both``)."""
+        tw = self.ekf.twist
+        merged = self.merger.merge(list(self._scans.values()), now_s=now_s, motion=(tw[0], tw[1], tw[2]))
+        mp = self.merger_params
+        scan = beams_from_scan(merged.scan, SE2(mp.virtual_x_m, mp.virtual_y_m, mp.virtual_yaw_rad))
+        cloud = beams_from_cloud(
+            merged.cloud,
+            range_min=mp.range_min_m,
+            range_max=mp.range_max_m,
+            cloud_in_base=SE2(mp.virtual_x_m, mp.virtual_y_m, mp.virtual_yaw_rad),
+            min_height_m=mp.min_height_m,
+            max_height_m=mp.max_height_m,
+        )
+        return {
+            "scan": Observation(now_s, (scan,)),
+            "cloud": Observation(now_s, (cloud,)),
+            "both": Observation(now_s, (scan, cloud)),
+        }
+
+    def tick(self, now_ns: int) -> None:
+        now_s = now_ns * 1e-9
+        if not self._scans:
+            return
+        self.ekf.predict(now_s)
+        odom = self.ekf.pose
+        obs = self.observations(now_s)
+        truth = self.sim.true_pose()
+        scoring = now_s >= self.score_from_s
+        for name, loc in self.localizers.items():
+            t0 = time.perf_counter()
+            est = loc.update(obs[_SOURCE[name]], odom)
+            dt_ms = (time.perf_counter() - t0) * 1e3
+            smp = self.samples[name]
+            if est is not None and scoring:
+                smp.update_ms.append(dt_ms)
+                c = est.covariance
+                smp.cov_xx.append(float(c[0, 0]))
+                smp.cov_yy.append(float(c[1, 1]))
+                smp.cov_yawyaw.append(float(c[2, 2]))
+                e = np.array(
+                    [est.pose.x - truth.x, est.pose.y - truth.y, wrap_angle(est.pose.yaw - truth.yaw)]
+                )
+                smp.nees.append(_nees(e, c))
+                smp.modes[est.mode.value] = smp.modes.get(est.mode.value, 0) + 1
+                if "particles" in est.info:
+                    smp.particles.append(float(est.info["particles"]))
+            if scoring:
+                pose = loc.map_to_odom * odom
+                smp.pos_err_cm.append(100.0 * math.hypot(pose.x - truth.x, pose.y - truth.y))
+                smp.yaw_err_deg.append(math.degrees(wrap_angle(pose.yaw - truth.yaw)))
+
+
+_SOURCE = {
+    "A_amcl_scan": "scan",
+    "B_amcl_cloud": "cloud",
+    "C_amcl_both": "both",
+    "D_scan_matcher": "cloud",
+    "A_amcl_scan_tuned": "scan",
+    "B_amcl_cloud_tuned": "cloud",
+    "C_amcl_both_tuned": "both",
+}
+
+
+def lidar_plane_map(sim: Simulator, *, resolution_m: float = 0.05) -> OccupancyGrid:
+    """Ground-truth map of what the lidars see: static geometry crossing the lidars' plane
+    (+-1 cm), at ``resolution_m`` (the default band of ``world_map`` would also include
+    pallet bases below the lidar plane)."""
+    zs = [lidar.xyz[2] for lidar in sim.robot.lidars]
+    return world_map(
+        sim.world,
+        sim.scenario.world.size,
+        resolution_m=resolution_m,
+        z_min_m=min(zs) - 0.01,
+        z_max_m=max(zs) + 0.01,
+    )
+
+
+def _route_start(sc: Scenario, route: str, static_start: str | None) -> tuple[SE2, list[tuple[float, float]]]:
+    if route == "static":
+        return sc.start_pose(static_start or next(iter(sc.starts))), []
+    if route not in sc.routes:
+        raise ConfigError(sc.id, f"routes.{route}", f"no such route (known: {', '.join(sc.routes)})")
+    pts = [tuple(p) for p in sc.routes[route]]
+    heading = math.atan2(pts[1][1] - pts[0][1], pts[1][0] - pts[0][0])
+    return SE2(pts[0][0], pts[0][1], heading), [(float(x), float(y)) for x, y in pts[1:]]
+
+
+def _make_localizers(
+    *,
+    variants: Sequence[str],
+    grid: OccupancyGrid,
+    params: Mapping[str, Any],
+    start: SE2,
+    init_cov: F64,
+    seed: int,
+) -> dict[str, Localizer]:
+    out: dict[str, Localizer] = {}
+    streams = np.random.SeedSequence(seed).spawn(len(ALL_VARIANTS))
+    amcl_p: AmclParams = params["amcl"]
+    tuned_p = tuned_amcl_params(amcl_p)
+    neo_p: NeoLocalizationParams = params["neo_localization2_node"]
+    for v in variants:
+        rng = np.random.default_rng(streams[ALL_VARIANTS.index(v)])
+        loc: Localizer
+        if v == "D_scan_matcher":
+            loc = ScanMatcher(grid, neo_p, rng)
+        else:
+            loc = Amcl(grid, tuned_p if v.endswith("_tuned") else amcl_p, rng)
+        loc.set_initial_pose(start, init_cov)
+        out[v] = loc
+    return out
+
+
+def run_localization_trial(
+    scenario: Scenario,
+    route: str,
+    *,
+    seed: int,
+    variants: Sequence[str] = VARIANTS,
+    params: Mapping[str, Any] | None = None,
+    speed_mps: float = 1.0,
+    static_s: float = 20.0,
+    warmup_s: float = 2.0,
+    score_from_s: float = 0.0,
+    max_time_s: float = 120.0,
+    static_start: str | None = None,
+    init_std_m: float = 0.1,
+    init_std_deg: float = 3.0,
+    grid: OccupancyGrid | None = None,
+) -> tuple[dict[str, _Samples], float]:
+    """One simulated run of ``route`` with all ``variants``; returns their samples and the path (m)."""
+    params = dict(params) if params is not None else load_localization_params(None)
+    start, waypoints = _route_start(scenario, route, static_start)
+    session = make_session(scenario, seed=seed, options=SimOptions(camera=False, start_pose=start))
+    try:
+        if grid is None:
+            grid = lidar_plane_map(session.sim)
+        init_cov = np.diag([init_std_m**2, init_std_m**2, math.radians(init_std_deg) ** 2])
+        locs = _make_localizers(
+            variants=variants, grid=grid, params=params, start=start, init_cov=init_cov, seed=seed
+        )
+        harness = LocalizationHarness(
+            session.sim, session.bus, locs, ekf_params=params["ekf_filter_node"], score_from_s=score_from_s
+        )
+        session.scheduler.add(harness, period_ns=harness.period_ns, offset_ns=harness.period_ns)
+        sched = session.scheduler
+        sched.run_for(warmup_s)
+        driver: RouteDriver | None = None
+        if waypoints:
+            driver = RouteDriver(session.sim, session.bus, waypoints, speed_mps=speed_mps)
+            sched.add(driver, period_ns=driver.period_ns)
+            while not driver.done and sched.now_ns * 1e-9 < max_time_s:
+                sched.run_for(0.5)
+            sched.run_for(0.5)
+        else:
+            sched.run_for(static_s)
+        trace = np.asarray(driver.trace) if driver is not None and driver.trace else np.zeros((0, 3))
+        path = float(np.linalg.norm(np.diff(trace[:, :2], axis=0), axis=1).sum()) if len(trace) > 1 else 0.0
+        return harness.samples, path
+    finally:
+        session.close()
+
+
+def _row(route: str, variant: str, smp: _Samples, trials: int, path_m: float) -> dict[str, Any]:
+    row: dict[str, Any] = {"route": route, "variant": variant, "trials": trials, "path_m": path_m}
+    for m in METRICS:
+        row[m] = distribution(getattr(smp, m))
+    row["nees_dof"] = 3
+    total = sum(smp.modes.values())
+    row["modes"] = {k: v / total for k, v in sorted(smp.modes.items())} if total else {}
+    if smp.particles:
+        row["particles"] = distribution(smp.particles)
+    return row
+
+
+def _timing_rows(
+    scenario: Scenario,
+    *,
+    grid: OccupancyGrid,
+    params: Mapping[str, Any],
+    seed: int,
+    speed_mps: float,
+    variants: Sequence[str],
+) -> list[dict[str, Any]]:
+    """Timing runs on the building route: AMCL held at exactly 2000 particles
+    (``min = max = 2000``; thesis and tuned parameters, every source; ``*_2000p``) and the
+    scan matcher alone in its process (``D_scan_matcher_solo``)."""
+    rows: list[dict[str, Any]] = []
+    if "D_scan_matcher" in variants:
+        solo, solo_path = run_localization_trial(
+            scenario,
+            "building",
+            seed=seed,
+            variants=["D_scan_matcher"],
+            params=params,
+            speed_mps=speed_mps,
+            grid=grid,
+        )
+        rows.append(_row("building", "D_scan_matcher_solo", solo["D_scan_matcher"], 1, solo_path))
+    if not any(v.startswith(("A_", "B_", "C_")) for v in variants):
+        return rows
+    base: AmclParams = params["amcl"]
+    for label, amcl in (("", base), ("_tuned", tuned_amcl_params(base))):
+        fixed = dict(params)
+        fixed["amcl"] = replace(amcl, min_particles=2000, max_particles=2000)
+        names = [f"{v}{label}" for v in ("A_amcl_scan", "B_amcl_cloud", "C_amcl_both")]
+        plain = [n.replace("_tuned", "") for n in names]
+        smp, path = run_localization_trial(
+            scenario, "building", seed=seed, variants=plain, params=fixed, speed_mps=speed_mps, grid=grid
+        )
+        for name, v in zip(names, plain, strict=True):
+            row = _row("building", f"{name}_2000p", smp[v], 1, path)
+            rows.append(row)
+    return rows
+
+
+def run_localization_bench(
+    scenario: Scenario,
+    *,
+    trials: int = 3,
+    seed: int = 0,
+    routes: Sequence[str] = ROUTES,
+    variants: Sequence[str] = ALL_VARIANTS,
+    report_dir: Path | None = None,
+    progress: Callable[[str], None] | None = None,
+    params_file: str | Path | None = None,
+    speed_mps: float = 1.0,
+    timing_runs: bool = True,
+) -> list[dict[str, Any]]:
+    """Rows ``route`` x ``variant`` with the distributions of :data:`METRICS` (module docstring).
+
+    Trial ``k`` of every route uses seed ``seed + k`` for the sensors and the
+    localizers. Besides the contract rows (:data:`VARIANTS`, default
+    parameters) it adds the :data:`TUNED_VARIANTS` rows when asked for, and
+    with ``timing_runs`` one building trial of AMCL held at 2000 particles
+    (variants ``*_2000p``) and one of the scan matcher alone
+    (``D_scan_matcher_solo``). The static route's trial ``k`` stands at the
+    scenario's ``k``-th start pose (cyclically), so that its statistics cover
+    several places. Rows also carry ``trials``, ``path_m``,
+    ``nees_dof`` (3), the fraction of updates per constraint ``modes`` and
+    the AMCL ``particles`` distribution. With ``report_dir`` it writes
+    ``localization_samples.npz`` (every sample) and the box plots drawn from it.
+    """
+    if trials < 1:
+        raise ValueError("trials: must be >= 1")
+    for v in variants:
+        if v not in ALL_VARIANTS:
+            raise ConfigError(
+                "<bench localization>",
+                "variants",
+                f"unknown variant {v!r} (known: {', '.join(ALL_VARIANTS)})",
+            )
+    for r in routes:
+        if r not in ROUTES:
+            raise ConfigError(
+                "<bench localization>", "routes", f"unknown route {r!r} (known: {', '.join(ROUTES)})"
+            )
+    params = load_localization_params(params_file)
+    session = make_session(scenario, seed=seed, options=SimOptions(camera=False))
+    try:
+        grid = lidar_plane_map(session.sim)
+    finally:
+        session.close()
+    rows: list[dict[str, Any]] = []
+    all_samples: dict[tuple[str, str], _Samples] = {}
+    for route in routes:
+        acc = {v: _Samples() for v in variants}
+        paths: list[float] = []
+        starts = list(scenario.starts)
+        for k in range(trials):
+            t0 = time.perf_counter()
+            smp, path = run_localization_trial(
+                scenario,
+                route,
+                seed=seed + k,
+                variants=variants,
+                params=params,
+                speed_mps=speed_mps,
+                grid=grid,
+                static_start=starts[k % len(starts)],
+            )
+            paths.append(path)
+            for v in variants:
+                acc[v].extend(smp[v])
+            if progress is not None:
+                parts = ", ".join(
+                    f"{v.split('_')[0]}{'t' if v.endswith('_tuned') else ''} "
+                    f"{np.percentile(smp[v].pos_err_cm, 95):.1f}"
+                    for v in variants
+                    if smp[v].pos_err_cm
+                )
+                progress(
+                    f"{route} trial {k + 1}/{trials} ({path:.0f} m, {time.perf_counter() - t0:.0f} s wall): "
+                    f"pos p95 cm {parts}"
+                )
+        for v in variants:
+            rows.append(_row(route, v, acc[v], trials, float(np.mean(paths))))
+            all_samples[(route, v)] = acc[v]
+    if timing_runs:
+        rows.extend(
+            _timing_rows(
+                scenario, grid=grid, params=params, seed=seed, speed_mps=speed_mps, variants=variants
+            )
+        )
+        if progress is not None:
+            progress("timing runs on the building route done (AMCL at 2000 particles, scan matcher alone)")
+    if report_dir is not None:
+        write_localization_report(Path(report_dir), all_samples, scenario.id)
+    return rows
+
+
+def write_localization_report(
+    folder: Path, samples: Mapping[tuple[str, str], _Samples], scenario_id: str
+) -> list[Path]:
+    """Write ``localization_samples.npz`` (every sample, keys ``route/variant/metric``) and
+    draw the box plots from that file; returns the files written."""
+    folder.mkdir(parents=True, exist_ok=True)
+    arrays: dict[str, F64] = {}
+    for (route, variant), smp in samples.items():
+        for m in METRICS:
+            arrays[f"{route}/{variant}/{m}"] = np.asarray(getattr(smp, m), dtype=np.float64)
+    npz = folder / "localization_samples.npz"
+    np.savez_compressed(npz, allow_pickle=False, **arrays)
+    return [npz, *plot_localization_boxes(npz, folder, title=scenario_id)]
+
+
+_PLOTTED = (
+    ("pos_err_cm", "position error (cm)"),
+    ("yaw_err_deg", "|yaw error| (deg)"),
+    ("cov_xx", "cov xx (m²)"),
+    ("cov_yy", "cov yy (m²)"),
+    ("cov_yawyaw", "cov yaw (rad²)"),
+    ("nees", "NEES / dof"),
+)
+
+
+def plot_localization_boxes(npz: Path, folder: Path, *, title: str = "") -> list[Path]:
+    """One figure per route (``localization_<route>.png``), like the thesis's figures 31-45:
+    box plots per variant of the true errors, the published covariances (log scale) and NEES."""
+    with np.load(npz) as npz_file:  # NpzFile keeps the file open until closed
+        data = {k: npz_file[k] for k in npz_file.files}
+    keys = list(data)
+    routes = sorted({k.split("/")[0] for k in keys}, key=lambda r: ROUTES.index(r) if r in ROUTES else 99)
+    out: list[Path] = []
+    for route in routes:
+        variants = [v for v in ALL_VARIANTS if f"{route}/{v}/pos_err_cm" in data]
+        fig, axes = plt.subplots(1, len(_PLOTTED), figsize=(3.2 * len(_PLOTTED), 4.2))
+        for ax, (metric, label) in zip(axes, _PLOTTED, strict=True):
+            series = [np.abs(data[f"{route}/{v}/{metric}"]) for v in variants]
+            ok = [s[np.isfinite(s) & (s > 0)] if metric.startswith(("cov", "nees")) else s for s in series]
+            ax.boxplot(
+                [s if s.size else np.array([np.nan]) for s in ok],
+                showfliers=False,
+                whis=(5, 95),
+            )
+            ax.set_xticks(range(1, len(variants) + 1))
+            ax.set_xticklabels(
+                [v.replace("_amcl", "").replace("_scan_matcher", "") for v in variants], rotation=60
+            )
+            ax.set_title(label, fontsize=9)
+            if metric.startswith(("cov", "nees")):
+                ax.set_yscale("log")
+            if metric == "nees":
+                ax.axhspan(0.5, 2.0, color="tab:green", alpha=0.15)
+            ax.grid(alpha=0.3)
+        fig.suptitle(f"{title} localization, route {route} (whiskers p5-p95)")
+        fig.tight_layout()
+        path = folder / f"localization_{route}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        out.append(path)
+    return out
