@@ -36,7 +36,7 @@ def _yaw_err_deg(est: SE2, true: SE2) -> float:
     return abs(math.degrees((true.inverse() * est).yaw))
 
 
-def _synthetic(  # noqa: PLR0917 - a test helper mirroring the estimator's inputs
+def _synthetic(
     rig: Rig,
     camera: PinholeCamera,
     mount: SE3,
@@ -121,7 +121,7 @@ def test_the_angled_multi_marker_dock_is_never_ambiguous(
         assert len(cands) == 1 and cands[0].n_markers >= 2
 
 
-def _drive(  # noqa: PLR0917 - a test helper mirroring the estimator's inputs
+def _drive(
     est: DockPoseEstimator,
     rig: Rig,
     camera: PinholeCamera,

@@ -75,7 +75,7 @@ def test_ippe_is_exact_for_an_upright_marker_facing_the_camera() -> None:
     y=st.floats(-0.2, 0.2),
     z=st.floats(0.6, 3.0),
 )
-def test_one_ippe_solution_is_the_truth_for_exact_corners(  # noqa: PLR0917 - hypothesis draws
+def test_one_ippe_solution_is_the_truth_for_exact_corners(
     roll: float, pitch: float, yaw: float, x: float, y: float, z: float
 ) -> None:
     r = rpy_to_matrix(math.radians(roll), math.radians(pitch), math.radians(yaw)) @ np.diag([1.0, -1.0, -1.0])

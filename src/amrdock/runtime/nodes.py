@@ -7,21 +7,38 @@ at its own rate in sim time. The algorithms themselves stay pure (``scan``,
 
 from __future__ import annotations
 
+import enum
 from collections.abc import Sequence
 
 from amrdock.description.robot import RobotDescription
+from amrdock.geometry.se2 import SE2
+from amrdock.localization import (
+    EkfParams,
+    Localizer,
+    Observation,
+    OdomEkf,
+    PoseEstimate,
+    beams_from_cloud,
+    beams_from_scan,
+    pose_message,
+    transform_message,
+)
 from amrdock.messages import (
     DiagnosticArray,
+    DiagnosticStatus,
     Header,
+    Imu,
     LaserScan,
     Odometry,
     PointCloud2,
+    PoseWithCovarianceStamped,
+    TFMessage,
     Time,
 )
 from amrdock.runtime.bus import Bus
 from amrdock.scan.merge import MergedScan, MergerParams, ScanMerger
 
-__all__ = ["ScanMergerNode"]
+__all__ = ["EkfNode", "LocalizerNode", "ObservationSource", "ScanMergerNode"]
 
 
 class ScanMergerNode:
@@ -82,3 +99,119 @@ class ScanMergerNode:
             self.bus.publish(
                 "/diagnostics", DiagnosticArray(Header(Time.from_ns(now_ns), ""), (merged.diagnostics,))
             )
+
+
+class EkfNode:
+    """robot_localization-style ``ekf_filter_node``: fuses ``/wheel/odom`` and ``/imu/data``;
+    publishes ``/odom`` (Odometry) and ``/tf`` (``odom -> base_footprint``) at
+    ``params.frequency``, and ``/diagnostics`` when the set of timed-out sensors changes."""
+
+    def __init__(self, bus: Bus, params: EkfParams | None = None, *, start_s: float = 0.0) -> None:
+        self.name = "ekf_filter_node"
+        self.bus = bus
+        self.params = params or EkfParams()
+        self.ekf = OdomEkf(self.params, start_s=start_s)
+        self.period_ns = round(1e9 / self.params.frequency)
+        self._timed_out: tuple[str, ...] = ()
+        bus.subscribe(self.params.odom0, self._on_odom)
+        bus.subscribe(self.params.imu0, self._on_imu)
+        bus.advertise("/odom", Odometry)
+        bus.advertise("/tf", TFMessage)
+        bus.advertise("/diagnostics", DiagnosticArray)
+
+    def _on_odom(self, msg: object) -> None:
+        assert isinstance(msg, Odometry)
+        self.ekf.update_odometry(msg)
+
+    def _on_imu(self, msg: object) -> None:
+        assert isinstance(msg, Imu)
+        self.ekf.update_imu(msg)
+
+    def tick(self, now_ns: int) -> None:
+        now_s = now_ns * 1e-9
+        self.ekf.predict(now_s)
+        self.bus.publish("/odom", self.ekf.odometry_message())
+        if self.params.publish_tf:
+            self.bus.publish("/tf", TFMessage((self.ekf.transform_message(),)))
+        late = self.ekf.timed_out(now_s)
+        if late != self._timed_out:
+            self._timed_out = late
+            status = DiagnosticStatus(
+                level=1 if late else 0,
+                name=self.name,
+                message=f"sensor timeout: {', '.join(late)}" if late else "all sensors fresh",
+            )
+            self.bus.publish("/diagnostics", DiagnosticArray(Header(Time.from_ns(now_ns), ""), (status,)))
+
+
+class ObservationSource(enum.Enum):
+    """What a localizer node feeds its localizer (the thesis's variants A, B, C)."""
+
+    SCAN = "scan"  # the merged virtual LaserScan /scan
+    CLOUD = "cloud"  # the merged PointCloud2 /cloud
+    BOTH = "both"  # both in one update
+
+
+class LocalizerNode:
+    """Runs a :class:`~amrdock.localization.Localizer` on the merged scan and/or cloud
+    (frames ``base_footprint``) with the EKF's odometry; publishes ``/amcl_pose``
+    (PoseWithCovarianceStamped in ``map``) after each filter update and ``/tf``
+    (``map -> odom``) at every observation, as nav2 does."""
+
+    def __init__(
+        self,
+        bus: Bus,
+        localizer: Localizer,
+        ekf: OdomEkf,
+        *,
+        source: ObservationSource = ObservationSource.CLOUD,
+        range_min_m: float = 0.05,
+        range_max_m: float = 30.0,
+        transform_tolerance_s: float = 0.1,
+    ) -> None:
+        self.name = f"localizer_{localizer.name}"
+        self.bus, self.localizer, self.ekf, self.source = bus, localizer, ekf, source
+        self.range_min_m, self.range_max_m = range_min_m, range_max_m
+        self.tolerance_s = transform_tolerance_s
+        self.last: PoseEstimate | None = None
+        self.updates = 0
+        self._scan: LaserScan | None = None
+        bus.advertise("/amcl_pose", PoseWithCovarianceStamped)
+        bus.advertise("/tf", TFMessage)
+        if source is ObservationSource.SCAN:
+            bus.subscribe("/scan", self._on_scan)
+        else:
+            if source is ObservationSource.BOTH:
+                bus.subscribe("/scan", self._keep_scan)
+            bus.subscribe("/cloud", self._on_cloud)
+
+    def set_initial_pose(self, pose: SE2) -> None:
+        """``initialpose``: ``base_footprint`` in ``map``."""
+        self.localizer.set_initial_pose(pose)
+
+    def _keep_scan(self, msg: object) -> None:
+        assert isinstance(msg, LaserScan)
+        self._scan = msg
+
+    def _on_scan(self, msg: object) -> None:
+        assert isinstance(msg, LaserScan)
+        t = msg.header.stamp.to_s()
+        self._update(Observation(t, (beams_from_scan(msg),)), t)
+
+    def _on_cloud(self, msg: object) -> None:
+        assert isinstance(msg, PointCloud2)
+        t = msg.header.stamp.to_s()
+        cloud = beams_from_cloud(msg, range_min=self.range_min_m, range_max=self.range_max_m)
+        beams = (cloud,) if self._scan is None else (beams_from_scan(self._scan), cloud)
+        self._update(Observation(t, beams), t)
+
+    def _update(self, obs: Observation, stamp_s: float) -> None:
+        est = self.localizer.update(obs, self.ekf.pose_at(stamp_s))
+        if est is not None:
+            self.last = est
+            self.updates += 1
+            self.bus.publish("/amcl_pose", pose_message(est))
+        current = self.localizer.last_estimate
+        if current is not None:
+            tf = transform_message(current, tolerance_s=self.tolerance_s)
+            self.bus.publish("/tf", TFMessage((tf,)))

@@ -61,6 +61,14 @@ class Scheduler:
         self._order += 1
         self.ticks.setdefault(component.name, 0)
 
+    def remove(self, name: str) -> None:
+        """Stop running the component called ``name`` (a dead sensor, for fault tests)."""
+        kept = [e for e in self._heap if e.component.name != name]
+        if len(kept) == len(self._heap):
+            raise ValueError(f"no component named {name!r}")
+        self._heap = kept
+        heapq.heapify(self._heap)
+
     def run_until(self, t_end_ns: int) -> None:
         """Run every event due at or before ``t_end_ns``, then advance the plant to it."""
         heap = self._heap
