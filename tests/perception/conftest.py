@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,16 +12,9 @@ from amrdock.description import RobotDescription
 from amrdock.eval.corner_study import CornerFrame, render_frames
 from amrdock.geometry import SE2, SE3
 from amrdock.perception import PinholeCamera
+from conftest import testdata  # the root conftest's helper: skips without ../shared
 
-TESTDATA = Path(__file__).resolve().parents[3] / "shared" / "testdata"
-
-
-def testdata(*parts: str) -> Path:
-    """Path into ../shared/testdata, skipping the test when it is absent."""
-    p = TESTDATA.joinpath(*parts)
-    if not p.exists():
-        pytest.skip(f"shared test data not available: {p}")
-    return p
+__all__ = ["testdata"]
 
 
 @pytest.fixture(scope="session")

@@ -9,6 +9,7 @@ recorder is closed, including on ``KeyboardInterrupt`` through ``with``.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from pathlib import Path
 from types import TracebackType
@@ -78,18 +79,13 @@ PYTHON_CASTS: dict[str, Callable[[Any], Any]] = {
     "float32": float,
 }
 
-_TYPESTORE: Any = None
-
-
+@functools.cache
 def bag_typestore() -> Any:
-    """The ROS 2 Jazzy type store (shared, created once)."""
-    global _TYPESTORE  # noqa: PLW0603 - an immutable cache of a pure function's result
-    if _TYPESTORE is None:
-        ts = get_typestore(Stores.ROS2_JAZZY)
-        for name, text in CUSTOM_MSGS.items():
-            ts.register(get_types_from_msg(text, name))
-        _TYPESTORE = ts
-    return _TYPESTORE
+    """The ROS 2 Jazzy type store with our custom interfaces (built once, never mutated)."""
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    for name, text in CUSTOM_MSGS.items():
+        ts.register(get_types_from_msg(text, name))
+    return ts
 
 
 def _default(ts: Any, desc: tuple[Any, Any]) -> Any:
