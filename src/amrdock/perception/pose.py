@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import TypeVar
 
 import cv2
 import numpy as np
@@ -313,6 +314,53 @@ def _project_jacobian(pc: F64, camera: PinholeCamera) -> tuple[F64, F64]:
     return uv, d
 
 
+X = TypeVar("X")
+
+
+def _levenberg_marquardt(
+    x0: X,
+    residual: Callable[[X], tuple[F64, F64]],
+    retract: Callable[[X, F64], X | None],
+    iterations: int,
+) -> tuple[X, float, F64, bool]:
+    """Levenberg-Marquardt with Marquardt's diagonal scaling.
+
+    ``residual(x)`` gives the residual ``(M,)`` and its Jacobian ``(M, K)``;
+    ``retract(x, step)`` applies a step ``(K,)`` or returns ``None`` for an
+    invalid candidate (which only raises the damping). Returns the best ``x``,
+    its cost (sum of squares), ``J^T J`` ``(K, K)`` there, and whether the
+    iteration stopped on singular normal equations.
+    """
+    x = x0
+    res, jac = residual(x)
+    cost = float(res @ res)
+    lam = 1e-3
+    for _ in range(iterations):
+        h = jac.T @ jac
+        g = jac.T @ res
+        try:
+            step = np.asarray(-np.linalg.solve(h + lam * np.diag(np.diag(h) + 1e-12), g), dtype=np.float64)
+        except np.linalg.LinAlgError:
+            return x, cost, jac.T @ jac, True
+        cand = retract(x, step)
+        if cand is None:
+            lam *= 10.0
+            continue
+        r2, j2 = residual(cand)
+        c2 = float(r2 @ r2)
+        if c2 < cost:
+            converged = cost - c2 <= 1e-10 * cost + 1e-14
+            x, res, jac, cost = cand, r2, j2, c2
+            lam = max(lam / 10.0, 1e-9)
+            if converged:
+                break
+        else:
+            lam *= 10.0
+            if lam > 1e6:
+                break
+    return x, cost, jac.T @ jac, False
+
+
 def _refine_6dof(
     pose: SE3, obj: F64, img: F64, camera: PinholeCamera, iterations: int
 ) -> tuple[SE3, float, F64]:
@@ -331,34 +379,12 @@ def _refine_6dof(
         jac = np.concatenate([np.einsum("mij,mjk->mik", d, skew), d], axis=2).reshape(-1, 6)
         return res, jac
 
-    res, jac = residual(pose)
-    cost = float(res @ res)
-    lam = 1e-3
-    for _ in range(iterations):
-        h = jac.T @ jac
-        g = jac.T @ res
-        try:
-            step = -np.linalg.solve(h + lam * np.diag(np.diag(h) + 1e-12), g)
-        except np.linalg.LinAlgError:
-            break
-        dw: F64 = np.asarray(step[:3], dtype=np.float64)
-        cand = SE3(_so3_exp(dw) @ pose.rotation, pose.translation + step[3:])
-        if (cand.apply(obj)[:, 2] <= 1e-6).any():
-            lam *= 10.0
-            continue
-        r2, j2 = residual(cand)
-        c2 = float(r2 @ r2)
-        if c2 < cost:
-            converged = cost - c2 <= 1e-10 * cost + 1e-14
-            pose, res, jac, cost = cand, r2, j2, c2
-            lam = max(lam / 10.0, 1e-9)
-            if converged:
-                break
-        else:
-            lam *= 10.0
-            if lam > 1e6:
-                break
-    return pose, cost, jac.T @ jac
+    def retract(p: SE3, step: F64) -> SE3 | None:
+        cand = SE3(_so3_exp(np.asarray(step[:3], dtype=np.float64)) @ p.rotation, p.translation + step[3:])
+        return None if (cand.apply(obj)[:, 2] <= 1e-6).any() else cand  # behind the camera
+
+    best, cost, info, _singular = _levenberg_marquardt(pose, residual, retract, iterations)
+    return best, cost, info
 
 
 def _minima(
@@ -463,32 +489,18 @@ def _planar_residual(
 def _gauss_newton_planar(
     p0: F64, obj: F64, img: F64, *, base_in_camera: SE3, camera: PinholeCamera, iterations: int
 ) -> tuple[F64, float, F64] | None:
-    p = p0.astype(np.float64).copy()
-    lam = 1e-3
-    res, jac = _planar_residual(p, obj, img, base_in_camera, camera)
-    cost = float(res @ res)
-    for _ in range(iterations):
-        h = jac.T @ jac
-        g = jac.T @ res
-        try:
-            step = -np.linalg.solve(h + lam * np.diag(np.diag(h) + 1e-12), g)
-        except np.linalg.LinAlgError:
-            return None
-        q = p + step
-        q[2] = wrap_angle(float(q[2]))
-        r2, j2 = _planar_residual(q, obj, img, base_in_camera, camera)
-        c2 = float(r2 @ r2)
-        if c2 < cost:
-            converged = cost - c2 <= 1e-10 * cost + 1e-14
-            p, res, jac, cost = q, r2, j2, c2
-            lam = max(lam / 10.0, 1e-9)
-            if converged:
-                break
-        else:
-            lam *= 10.0
-            if lam > 1e6:
-                break
-    return p, cost, jac.T @ jac
+    def residual(q: F64) -> tuple[F64, F64]:
+        return _planar_residual(q, obj, img, base_in_camera, camera)
+
+    def retract(q: F64, step: F64) -> F64:
+        out = q + step
+        out[2] = wrap_angle(float(out[2]))
+        return out
+
+    p, cost, info, singular = _levenberg_marquardt(
+        p0.astype(np.float64).copy(), residual, retract, iterations
+    )
+    return None if singular else (p, cost, info)
 
 
 def solve_rig_planar(
