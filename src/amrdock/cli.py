@@ -39,7 +39,7 @@ def _parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("demo", help="the flagship run in simulation, with pictures")
     p.add_argument("--scenario", default="warehouse-v1")
-    p.add_argument("--route", default="building")
+    p.add_argument("--route", default="to_dock")
     p.add_argument("--out", type=Path, default=Path("demo_out"))
     p.add_argument("--record", type=Path, default=None, help="write a rosbag2 MCAP bag directory")
     p.add_argument("--seed", type=int, default=None)
@@ -84,12 +84,21 @@ def _cmd_demo(a: argparse.Namespace) -> int:
     res = run_route_demo(
         sc, route=a.route, out_dir=a.out, record=a.record, seed=a.seed, camera=not a.no_camera
     )
-    print(f"amrdock demo: {res.scenario}, scripted route '{res.route}' on ground truth")
+    print(f"amrdock demo: {res.scenario}, route '{res.route}' (scripted on ground truth), stack running")
     print(
         f"  reached end: {res.reached}   path: {res.path_m:.1f} m   sim time: {res.sim_time_s:.1f} s"
         f"   wall: {res.wall_time_s:.1f} s (x{res.sim_time_s / max(res.wall_time_s, 1e-9):.1f})"
     )
     print(f"  collisions: {res.collisions}")
+    e = res.localization_err_cm
+    if e["n"]:
+        stats = f"p50 {e['p50']:.2f} cm, p95 {e['p95']:.2f} cm, max {e['max']:.2f} cm"
+        print(f"  localization (scan matcher) vs truth: {stats}")
+    if res.dock_err_mm is not None and res.dock_err_deg is not None:
+        print(
+            f"  dock contact as the stack believes it (markers + localization) vs truth: "
+            f"{res.dock_err_mm:.1f} mm, {res.dock_err_deg:.2f} deg"
+        )
     print(f"  overview: {res.overview_png}" + (f"   camera: {res.camera_png}" if res.camera_png else ""))
     if res.bag is not None:
         print(f"  bag: {res.bag} ({sum(res.message_counts.values())} messages)")

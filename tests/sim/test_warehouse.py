@@ -46,6 +46,10 @@ def test_localization_routes_are_long_and_drivable(warehouse: Scenario, grid, ro
     _assert_drivable(grid, pts)
 
 
+def test_demo_route_is_drivable(warehouse: Scenario, grid) -> None:
+    _assert_drivable(grid, np.asarray(warehouse.routes["to_dock"]))
+
+
 def test_room_loop_is_drivable(room: Scenario, robot) -> None:
     grid = world_map(build_world(room, robot), room.world.size, resolution_m=0.05)
     _assert_drivable(grid, np.asarray(room.routes["loop"]))

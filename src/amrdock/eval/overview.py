@@ -26,10 +26,12 @@ def save_overview(
     *,
     trajectory: Sequence[tuple[float, float, float]] = (),
     scan_points: NDArray[np.float64] | None = None,
+    believed: Sequence[tuple[float, float, float]] = (),
     title: str = "",
 ) -> Path:
     """Write a PNG of the map (m, map frame) with docks, staging poses, starts,
-    a trajectory ``[(x, y, yaw), ...]`` and scan points ``(N, 2)`` in map."""
+    a trajectory ``[(x, y, yaw), ...]``, the stack's ``believed`` poses and scan
+    points ``(N, 2)``, all in map."""
     img = np.full(grid.data.shape, 0.75)
     img[grid.data == FREE] = 1.0
     img[grid.data == OCCUPIED] = 0.1
@@ -58,7 +60,10 @@ def save_overview(
         )
     if len(trajectory):
         t = np.asarray(trajectory)
-        ax.plot(t[:, 0], t[:, 1], color="tab:orange", lw=1.5, label="trajectory")
+        ax.plot(t[:, 0], t[:, 1], color="tab:orange", lw=1.5, label="true trajectory")
+    if len(believed):
+        b = np.asarray(believed)
+        ax.plot(b[:, 0], b[:, 1], color="tab:blue", lw=0.8, ls="--", label="localization (scan matcher)")
     if scan_points is not None and len(scan_points):
         ax.scatter(scan_points[:, 0], scan_points[:, 1], s=1.0, color="tab:green", label="lidar returns")
     for name, pts in scenario.routes.items():

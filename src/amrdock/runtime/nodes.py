@@ -24,21 +24,28 @@ from amrdock.localization import (
     transform_message,
 )
 from amrdock.messages import (
+    ArucoMarkers,
+    CameraInfo,
     DiagnosticArray,
     DiagnosticStatus,
     Header,
+    Image,
     Imu,
     LaserScan,
     Odometry,
     PointCloud2,
+    PoseArray,
     PoseWithCovarianceStamped,
     TFMessage,
     Time,
 )
+from amrdock.perception.dock_pose import DockPoseEstimate
+from amrdock.perception.docks import DockTypeEntry
+from amrdock.perception.node import DockPerceptionNode
 from amrdock.runtime.bus import Bus
 from amrdock.scan.merge import MergedScan, MergerParams, ScanMerger
 
-__all__ = ["EkfNode", "LocalizerNode", "ObservationSource", "ScanMergerNode"]
+__all__ = ["DockPerceptionBusNode", "EkfNode", "LocalizerNode", "ObservationSource", "ScanMergerNode"]
 
 
 class ScanMergerNode:
@@ -215,3 +222,41 @@ class LocalizerNode:
         if current is not None:
             tf = transform_message(current, tolerance_s=self.tolerance_s)
             self.bus.publish("/tf", TFMessage((tf,)))
+
+
+class DockPerceptionBusNode:
+    """The thesis's ros2_aruco + docking_node on the bus: ``/camera/image_raw`` and
+    ``/camera/camera_info`` in; ``/aruco_markers`` and ``/aruco_poses`` (optical frame),
+    ``/dock_poses`` and ``/dock_pose`` (filtered contact in ``odom``) out. The base pose
+    in ``odom`` at each image stamp comes from the EKF."""
+
+    def __init__(self, bus: Bus, dock_type: DockTypeEntry, robot: RobotDescription, ekf: OdomEkf) -> None:
+        self.bus, self.ekf = bus, ekf
+        self.node = DockPerceptionNode(dock_type, robot.camera.optical_in_base, fixed_frame="odom")
+        self._info: CameraInfo | None = None
+        self.last: DockPoseEstimate | None = None
+        for topic, t in (
+            ("/aruco_markers", ArucoMarkers),
+            ("/aruco_poses", PoseArray),
+            ("/dock_poses", PoseArray),
+        ):
+            bus.advertise(topic, t)
+        bus.advertise("/dock_pose", PoseWithCovarianceStamped)
+        bus.subscribe("/camera/camera_info", self._on_info)
+        bus.subscribe("/camera/image_raw", self._on_image)
+
+    def _on_info(self, msg: object) -> None:
+        assert isinstance(msg, CameraInfo)
+        self._info = msg
+
+    def _on_image(self, msg: object) -> None:
+        assert isinstance(msg, Image)
+        if self._info is None:
+            return
+        out = self.node.on_image(msg, self._info, self.ekf.pose_at(msg.header.stamp.to_s()))
+        self.last = out.result.estimate
+        self.bus.publish("/aruco_markers", out.aruco_markers)
+        self.bus.publish("/aruco_poses", out.aruco_poses)
+        self.bus.publish("/dock_poses", out.dock_poses)
+        if out.dock_pose is not None:
+            self.bus.publish("/dock_pose", out.dock_pose)

@@ -79,6 +79,7 @@ PYTHON_CASTS: dict[str, Callable[[Any], Any]] = {
     "float32": float,
 }
 
+
 @functools.cache
 def bag_typestore() -> Any:
     """The ROS 2 Jazzy type store with our custom interfaces (built once, never mutated)."""
