@@ -44,3 +44,16 @@ def test_bench_corners_writes_the_contract_document(tmp_path: Path) -> None:
     assert set(edge) == {"n", "mean", "std", "p50", "p95", "max"}
     assert edge["p50"] < none["p50"]
     assert ("apriltag3", "DICT_APRILTAG_36h11") in rows
+
+
+@pytest.mark.parametrize(
+    ("args", "key"),
+    [
+        (["bench", "sim", "--workers", "2"], "--workers"),
+        (["bench", "merge", "--scenario", "warehouse-v1"], "--scenario"),
+        (["bench", "sim", "--report", "x"], "--report"),
+    ],
+)
+def test_bench_flags_that_do_not_apply_are_errors(args: list[str], key: str, capsys) -> None:
+    assert main(args) == 1
+    assert key in capsys.readouterr().err

@@ -24,7 +24,12 @@ def _add_bench(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     )
     p.add_argument("--trials", type=int, default=None)
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--workers", type=int, default=1, help="parallel workers (trials are independent)")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        help="parallel workers; only 1 for now (timings must not share cores)",
+    )
     p.add_argument("--scenario", default=None, help="built-in id or scenario YAML path")
     p.add_argument("--json", type=Path, default=None, help="write the result document here")
     p.add_argument("--report", type=Path, default=None, help="folder for figures")
@@ -175,6 +180,18 @@ def _cmd_bench(a: argparse.Namespace) -> int:
     def progress(msg: str) -> None:
         print(f"  .. {msg}", file=sys.stderr, flush=True)
 
+    if a.scenario is not None and a.experiment in ("merge", "markers", "csail"):
+        raise ConfigError(
+            "<command line>", "--scenario", f"bench {a.experiment} has fixed inputs (see BENCHMARKS.md)"
+        )
+    if a.report is not None and a.experiment != "localization":
+        raise ConfigError("<command line>", "--report", "only bench localization writes figures so far")
+    if a.workers != 1:
+        raise ConfigError(
+            "<command line>",
+            "--workers",
+            "only 1 is supported: the benchmarks time themselves on this machine",
+        )
     scenario_id: str | None = None
     summary: dict[str, object] | None = None
     if a.experiment == "markers":
