@@ -277,3 +277,21 @@ def test_camera_blur_option_smooths_the_image(room: Scenario) -> None:
         g = images[0].data.astype(np.float64).mean(axis=2)
         grads.append((np.diff(g, axis=1) ** 2).mean())  # edge energy (total variation survives blur)
     assert grads[1] < 0.5 * grads[0]
+
+
+def test_imu_measures_the_centripetal_acceleration_of_a_circle(room: Scenario) -> None:
+    session = make_session(_quiet(room), options=SimOptions(camera=False, start="center"))
+    acc: list[tuple[float, float, float]] = []
+    session.bus.subscribe(
+        "/imu/data",
+        lambda m: acc.append((m.linear_acceleration.x, m.linear_acceleration.y, m.linear_acceleration.z)),  # type: ignore[attr-defined]
+    )
+    for _ in range(60):  # 0.5 m/s on a 1 m radius circle
+        session.bus.publish("/cmd_vel", Twist(Vector3(0.5, 0.0, 0.0), Vector3(0.0, 0.0, 0.5)))
+        session.scheduler.run_for(0.1)
+    session.close()
+    a = np.array(acc[-200:])  # the last 2 s, at constant speed
+    noise = room.noise.imu.accel_std_mps2
+    assert abs(a[:, 0].mean()) < 3 * noise
+    assert a[:, 1].mean() == pytest.approx(0.5 * 0.5, abs=3 * noise)  # v * w toward the centre (+y)
+    assert a[:, 2].mean() == pytest.approx(9.81, abs=3 * noise)

@@ -271,10 +271,8 @@ class ImuSensor:
         if nz.gyro_bias_walk_rps > 0:
             self.bias_rps += float(self.rng.normal(0.0, nz.gyro_bias_walk_rps * math.sqrt(dt)))
         tw = self.sim.true_twist()
-        acc = self.sim.true_accel()
-        # specific force in the base frame: d(v)/dt + w x v, plus gravity reaction
-        ax = acc[0] - tw[2] * tw[1]
-        ay = acc[1] + tw[2] * tw[0]
+        # inertial acceleration in the base frame (R^T a_world = dv_b/dt + w x v_b), plus gravity reaction
+        ax, ay = (float(v) for v in self.sim.true_accel())
         g = self.rng.normal(0.0, nz.gyro_std_rps, 3) if nz.gyro_std_rps > 0 else np.zeros(3)
         a = self.rng.normal(0.0, nz.accel_std_mps2, 3) if nz.accel_std_mps2 > 0 else np.zeros(3)
         msg = Imu(
