@@ -218,6 +218,14 @@ class Simulator:
         if self._renderer is None:
             cam = self.robot.camera
             self._renderer = mujoco.Renderer(self.model, cam.height, cam.width)
+            # passes this world never needs (no reflective materials, no skybox): ~10 % of a frame
+            for flag in (
+                mujoco.mjtRndFlag.mjRND_REFLECTION,
+                mujoco.mjtRndFlag.mjRND_SKYBOX,
+                mujoco.mjtRndFlag.mjRND_HAZE,
+                mujoco.mjtRndFlag.mjRND_FOG,
+            ):
+                self._renderer.scene.flags[flag] = 0
         t0 = time.perf_counter()
         self._renderer.update_scene(self.data, camera=self.world.camera, scene_option=self._scene_option)
         img: NDArray[np.uint8] = self._renderer.render()
