@@ -57,3 +57,9 @@ def test_bench_corners_writes_the_contract_document(tmp_path: Path) -> None:
 def test_bench_flags_that_do_not_apply_are_errors(args: list[str], key: str, capsys) -> None:
     assert main(args) == 1
     assert key in capsys.readouterr().err
+
+
+def test_unknown_parameter_set_is_an_error_naming_the_built_ins(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["bench", "localization", "--trials", "1", "--params", "amr-v2"]) == 1
+    err = capsys.readouterr().err
+    assert "amr-v2" in err and "built-ins: amr-v1, thesis" in err

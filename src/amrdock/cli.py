@@ -33,7 +33,9 @@ def _add_bench(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p.add_argument("--scenario", default=None, help="built-in id or scenario YAML path")
     p.add_argument("--json", type=Path, default=None, help="write the result document here")
     p.add_argument("--report", type=Path, default=None, help="folder for figures")
-    p.add_argument("--params", type=Path, default=None, help="ROS 2 parameter file for the stack")
+    p.add_argument(
+        "--params", type=Path, default=None, help="ROS 2 parameter file or built-in id (thesis, amr-v1)"
+    )
     p.add_argument("--data", type=Path, default=None, help="dataset folder (csail: mit_csail_2d)")
 
 
@@ -67,7 +69,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--json", type=Path, required=True)
     p.add_argument("--reference", type=Path, default=None, help="corrected log of the same run, to score")
     p.add_argument("--localizer", choices=["amcl", "scan_matcher"], default="amcl")
-    p.add_argument("--params", type=Path, default=None, help="ROS 2 parameter file")
+    p.add_argument(
+        "--params", type=Path, default=None, help="ROS 2 parameter file or built-in id (thesis, amr-v1)"
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument(
         "--odom-time-offset", type=float, default=0.0, help="s; odometry read at scan stamp + offset"

@@ -134,3 +134,14 @@ def test_tuned_amcl_changes_only_the_documented_keys() -> None:
 
 def test_loc_update_rate_alias_overrides_loc_update_time() -> None:
     assert NeoLocalizationParams(loc_update_rate=50).update_period_s == pytest.approx(0.05)
+
+
+def test_builtin_parameter_files() -> None:
+    defaults = load_localization_params(None)
+    assert load_localization_params("thesis") == defaults  # the thesis's file is the default
+    robot = load_localization_params("amr-v1")
+    assert robot["amcl"] == tuned_amcl_params()
+    assert robot["neo_localization2_node"] == defaults["neo_localization2_node"]
+    assert robot["ekf_filter_node"] == defaults["ekf_filter_node"]
+    with pytest.raises(ConfigError, match=r"not a built-in id \(built-ins: amr-v1, thesis\)"):
+        load_localization_params("amr-v2")

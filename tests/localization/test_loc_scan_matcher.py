@@ -109,6 +109,35 @@ def test_corridor_is_1d_and_the_covariance_says_so() -> None:
     assert sm.sample_std_xy == pytest.approx(min(0.5, std_xy + 10 * 0.1 * 0.01))
 
 
+def test_weak_feature_pulls_along_the_corridor_only_with_weak_constraints() -> None:
+    grid = corridor_grid()
+    c0 = round(14.0 / 0.05)
+    grid.data[-4:-1, c0 : c0 + 10] = FREE  # a 0.5 m x 0.15 m recess in the far wall, 2 m ahead
+    truth = SE2(12.0, 1.2, 0.0)
+    a = np.linspace(-math.pi, math.pi, 720, endpoint=False)
+    r = grid.raycast((truth.x, truth.y), a, 20.0)
+    ok = np.isfinite(r)
+    pts = np.stack([r[ok] * np.cos(a[ok]), r[ok] * np.sin(a[ok])], axis=1)
+    beams = beams_from_points(pts, range_min=0.05, range_max=30.0)
+    prior = np.diag([0.1**2, 0.01**2, 0.01**2])
+    out = {}
+    for weak in (True, False):
+        sm = ScanMatcher(grid, NeoLocalizationParams(weak_constraints=weak), np.random.default_rng(0))
+        sm.set_initial_pose(SE2(12.05, 1.2, 0.0), prior)
+        for k in range(40):
+            est = sm.update(Observation(0.1 * k, (beams,)), SE2())
+            assert est is not None
+            assert est.mode is ConstraintMode.ONE_D_YAW  # too weak for neo's 2D mode
+        out[weak] = est
+    assert out[False].pose.x == pytest.approx(12.05, abs=1e-6)  # neo: odometry only along x
+    assert out[False].covariance[0, 0] == pytest.approx(0.1**2, rel=1e-6)
+    weak = out[True]
+    sd_x = math.sqrt(weak.covariance[0, 0])
+    assert 0.002 < sd_x < 0.5 * 0.1  # less unknown than the prior, still weak
+    assert abs(weak.pose.x - 12.0) < min(0.01, 2.0 * sd_x)  # pulled to the feature, honestly
+    assert weak.covariance[0, 0] > 20.0 * weak.covariance[1, 1]  # along the corridor: weakest
+
+
 def test_update_period_and_initialization_rules() -> None:
     sm = corridor_matcher(set_initial_pose=False)
     beams = beams_from_points(corridor_points(SE2(5.0, 1.0, 0.0)), range_min=0.05, range_max=30.0)
@@ -147,7 +176,9 @@ def test_featureless_wall_gives_1d_mode_in_the_simulation(warehouse: Scenario, w
     one_d = sum(m in (ConstraintMode.ONE_D, ConstraintMode.ONE_D_YAW) for m in modes) / len(modes)
     assert one_d > 0.9
     # along the wall (x) the covariance is much larger than across it (y)
-    assert np.median([c[0, 0] / c[1, 1] for c in covs]) > 10.0
+    # along the wall (x) the covariance stays larger than across it (y): the corridor's
+    # few distant features constrain x only weakly (weak_constraints; neo: ratio > 10)
+    assert np.median([c[0, 0] / c[1, 1] for c in covs]) > 2.0
     s = h.samples["D_scan_matcher"]
     assert np.percentile(s.pos_err_cm, 95) < 2.0 and np.percentile(np.abs(s.yaw_err_deg), 95) < 0.5
 

@@ -6,19 +6,24 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from amrdock.config._validate import from_mapping, read_yaml
+from amrdock.config._validate import builtin_ids, from_mapping, read_builtin_or_file, read_yaml
 from amrdock.errors import ConfigError
 
 __all__ = ["load_ros_params"]
 
 
 def load_ros_params(
-    path: str | Path | None, schema: Mapping[str, type[Any]], *, allow_unknown_nodes: bool = False
+    path: str | Path | None,
+    schema: Mapping[str, type[Any]],
+    *,
+    allow_unknown_nodes: bool = False,
+    builtin_folder: str | None = None,
 ) -> dict[str, Any]:
     """Load a ROS 2 parameter YAML into one frozen object per node.
 
     Args:
-        path: the parameter file, or ``None`` for all defaults.
+        path: the parameter file, or ``None`` for all defaults; with
+            ``builtin_folder`` also the id of a file in ``amrdock/data/<builtin_folder>``.
         schema: node name -> dataclass of its ``ros__parameters``.
         allow_unknown_nodes: accept node sections not in ``schema`` (for files
             shared with other ROS nodes).
@@ -26,8 +31,15 @@ def load_ros_params(
     Returns:
         node name -> instance; nodes absent from the file get their defaults.
     """
-    raw: Any = {} if path is None else read_yaml(path)
-    file = str(path) if path is not None else "<defaults>"
+    raw: Any
+    if path is None:
+        raw, file = {}, "<defaults>"
+    elif builtin_folder is not None and (
+        str(path) in builtin_ids(builtin_folder) or not Path(path).is_file()
+    ):
+        raw, file = read_builtin_or_file(path, builtin_folder, "parameter")
+    else:
+        raw, file = read_yaml(path), str(path)
     if raw is None:
         raw = {}
     if not isinstance(raw, Mapping):

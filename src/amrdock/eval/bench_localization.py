@@ -71,7 +71,7 @@ from amrdock.localization import (
     beams_from_scan,
     load_localization_params,
 )
-from amrdock.localization.params import tuned_amcl_params
+from amrdock.localization.params import TUNED_AMCL_ALPHAS, TUNED_AMCL_SENSOR_MODEL, tuned_amcl_params
 from amrdock.maps.grid import OccupancyGrid
 from amrdock.messages import Imu, LaserScan, Odometry
 from amrdock.runtime.bus import Bus
@@ -82,6 +82,7 @@ from amrdock.sim.session import make_session
 from amrdock.sim.simulator import SimOptions, Simulator
 
 __all__ = [
+    "ABLATION_VARIANTS",
     "ALL_VARIANTS",
     "ROUTES",
     "TUNED_VARIANTS",
@@ -98,7 +99,9 @@ ROUTES = ("static", "aisle", "wall", "building")
 VARIANTS = ("A_amcl_scan", "B_amcl_cloud", "C_amcl_both", "D_scan_matcher")
 # extra rows: AMCL with amrdock's matched parameters (localization.params.tuned_amcl_params)
 TUNED_VARIANTS = ("A_amcl_scan_tuned", "B_amcl_cloud_tuned", "C_amcl_both_tuned")
-ALL_VARIANTS = VARIANTS + TUNED_VARIANTS
+# ablation of the tuned set on variant A: only its alphas, only its sensor model
+ABLATION_VARIANTS = ("A_amcl_scan_alphas", "A_amcl_scan_model")
+ALL_VARIANTS = VARIANTS + TUNED_VARIANTS + ABLATION_VARIANTS
 METRICS = ("pos_err_cm", "yaw_err_deg", "cov_xx", "cov_yy", "cov_yawyaw", "nees", "update_ms")
 F64 = NDArray[np.float64]
 
@@ -121,6 +124,13 @@ class _Samples:
         self.particles.extend(other.particles)
         for k, v in other.modes.items():
             self.modes[k] = self.modes.get(k, 0) + v
+
+
+def _short(variant: str) -> str:
+    """Progress label: ``A``, ``At`` (tuned), ``Aa`` (alphas), ``Am`` (sensor model), ``D``."""
+    head, _, rest = variant.partition("_")
+    tail = rest.rsplit("_", 1)[1] if rest.count("_") >= 2 else ""
+    return head + tail[:1]
 
 
 def _nees(err: F64, cov: F64) -> float:
@@ -238,6 +248,8 @@ _SOURCE = {
     "A_amcl_scan_tuned": "scan",
     "B_amcl_cloud_tuned": "cloud",
     "C_amcl_both_tuned": "both",
+    "A_amcl_scan_alphas": "scan",
+    "A_amcl_scan_model": "scan",
 }
 
 
@@ -277,7 +289,11 @@ def _make_localizers(
     out: dict[str, Localizer] = {}
     streams = np.random.SeedSequence(seed).spawn(len(ALL_VARIANTS))
     amcl_p: AmclParams = params["amcl"]
-    tuned_p = tuned_amcl_params(amcl_p)
+    amcl_by_suffix = {
+        "tuned": tuned_amcl_params(amcl_p),
+        "alphas": replace(amcl_p, **TUNED_AMCL_ALPHAS),
+        "model": replace(amcl_p, **TUNED_AMCL_SENSOR_MODEL),
+    }
     neo_p: NeoLocalizationParams = params["neo_localization2_node"]
     for v in variants:
         rng = np.random.default_rng(streams[ALL_VARIANTS.index(v)])
@@ -285,7 +301,7 @@ def _make_localizers(
         if v == "D_scan_matcher":
             loc = ScanMatcher(grid, neo_p, rng)
         else:
-            loc = Amcl(grid, tuned_p if v.endswith("_tuned") else amcl_p, rng)
+            loc = Amcl(grid, amcl_by_suffix.get(v.rsplit("_", 1)[1], amcl_p), rng)
         loc.set_initial_pose(start, init_cov)
         out[v] = loc
     return out
@@ -464,8 +480,7 @@ def run_localization_bench(
                 acc[v].extend(smp[v])
             if progress is not None:
                 parts = ", ".join(
-                    f"{v.split('_')[0]}{'t' if v.endswith('_tuned') else ''} "
-                    f"{np.percentile(smp[v].pos_err_cm, 95):.1f}"
+                    f"{_short(v)} {np.percentile(smp[v].pos_err_cm, 95):.1f}"
                     for v in variants
                     if smp[v].pos_err_cm
                 )

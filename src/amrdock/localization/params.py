@@ -27,7 +27,9 @@ from amrdock.config import load_ros_params, rule
 
 __all__ = [
     "NODE_SCHEMA",
+    "TUNED_AMCL_ALPHAS",
     "TUNED_AMCL_OVERRIDES",
+    "TUNED_AMCL_SENSOR_MODEL",
     "AmclParams",
     "EkfParams",
     "InitialPose",
@@ -170,9 +172,15 @@ class NeoLocalizationParams:
       so that the solver's sums keep the scale of the full scan); 0 = all.
     * ``correlation_length_m``: size of the surface patches whose points share
       an error (map quantization, unmapped objects) in the covariance of a
-      scan match (also the decorrelation distance between successive matches);
+      scan match;
       ``range_std_m``: white per-point range noise, added to that covariance
       (see :mod:`amrdock.localization.scan_matcher`).
+    * ``decorrelation_length_m``: distance driven over which successive scan
+      matches' errors decorrelate (``rho = exp(-d / decorrelation_length_m)``;
+      standing still they are fully correlated whatever its value).
+    * ``weak_constraints``: in the 1D modes, also update the weakly
+      constrained position direction with its Kalman gain (capped at
+      ``update_gain``) instead of leaving it to odometry; false = neo.
     * ``loc_update_rate`` is accepted as the ROS 2 port's name of
       ``loc_update_time`` (ms) and overrides it when given.
     """
@@ -215,6 +223,8 @@ class NeoLocalizationParams:
     max_points: int = field(default=300, metadata=rule(ge=0))
     range_std_m: float = field(default=0.01, metadata=rule(ge=0.0))
     correlation_length_m: float = field(default=1.0, metadata=rule(gt=0.0))
+    weak_constraints: bool = True
+    decorrelation_length_m: float = field(default=0.3, metadata=rule(gt=0.0))
 
     def __post_init__(self) -> None:
         if self.min_sample_std_xy > self.max_sample_std_xy:
@@ -310,18 +320,15 @@ class EkfParams:
 #    resolution, z_hit 0.9 / z_rand 0.1 (the thesis's 1 + sum pz^3 weighting changes a
 #    particle's weight by only ~8 % for a 5 cm offset);
 #  * field_interpolation: sub-cell distances instead of nav2's cell-centre ones.
-TUNED_AMCL_OVERRIDES: dict[str, Any] = {
-    "alpha1": 2e-4,
-    "alpha2": 2e-4,
-    "alpha3": 2e-4,
-    "alpha4": 2e-4,
-    "alpha5": 2e-4,
+TUNED_AMCL_ALPHAS: dict[str, Any] = {f"alpha{i}": 2e-4 for i in range(1, 6)}
+TUNED_AMCL_SENSOR_MODEL: dict[str, Any] = {
     "laser_model_type": LaserModelType.LIKELIHOOD_FIELD_PROB,
     "sigma_hit": 0.05,
     "z_hit": 0.9,
     "z_rand": 0.1,
     "field_interpolation": True,
 }
+TUNED_AMCL_OVERRIDES: dict[str, Any] = TUNED_AMCL_ALPHAS | TUNED_AMCL_SENSOR_MODEL
 
 
 def tuned_amcl_params(base: AmclParams | None = None) -> AmclParams:
@@ -343,4 +350,6 @@ def load_localization_params(path: str | Path | None, *, allow_unknown_nodes: bo
     "ekf_filter_node": EkfParams}``; other nodes in the file are ignored unless
     ``allow_unknown_nodes`` is false. Errors name the file, the dotted key and the rule.
     """
-    return load_ros_params(path, NODE_SCHEMA, allow_unknown_nodes=allow_unknown_nodes)
+    return load_ros_params(
+        path, NODE_SCHEMA, allow_unknown_nodes=allow_unknown_nodes, builtin_folder="params"
+    )

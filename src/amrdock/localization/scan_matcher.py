@@ -45,12 +45,22 @@ Where this differs from neo_localization2, on purpose:
   corrected, plus white range noise ``range_std_m`` as a conservative
   allowance for rigid errors (deskew, common map offsets) that leave no
   residual. Successive matches see the same patches,
-  so their errors are correlated (``rho = exp(-distance / correlation_length_m)``);
+  so their errors are correlated (``rho = exp(-distance / decorrelation_length_m)``;
+  shorter than the patch size because beams sample a rasterized surface at
+  other points after a few cells of travel);
   the low pass cannot average that away, and ``R`` enters with the
   steady-state weight of an AR(1) error, ``(1 + (1-g) rho) / (1 - (1-g) rho)``
   (so that standing still ``P`` converges to ``R`` itself). Along an
   unconstrained direction ``P`` keeps growing with the odometry: the
   covariance says what the robot does not know.
+* **Weakly constrained directions** (``weak_constraints``, default on): in
+  the 1D modes neo leaves the second position direction to odometry. Here it
+  gets a Kalman update with the match's own variance along it, capped at
+  ``update_gain``: a truly featureless corridor has no information along it
+  and is not pulled at all, while a corridor with a few distant features is
+  pulled back as far as they support once odometry has grown ``P`` along it
+  (warehouse-v1's 24 m north corridor: position p95 2.4 -> 0.4 cm on held-out
+  seeds). The mode reported is still neo's.
 * **Solver damping of yaw** is ``solver_damping`` times the mean squared point
   range (neo adds the same number to all three rows), since a rotation moves
   points by their range; without it the yaw iteration oscillates by about
@@ -429,6 +439,44 @@ class ScanMatcher:
         out: F64 = loo.T @ loo * ((groups - 1) / max(groups, 1)) + p.range_std_m**2 * inv
         return out
 
+    def _weak_update(
+        self, new: F64, pred: F64, best: F64, v: F64, *, q: F64, n: F64, sdf: F64, u: float, rho: float
+    ) -> F64:
+        """Kalman update along the weakly constrained direction ``v`` ``(2,)`` (1D modes).
+
+        neo ignores the direction below ``constrain_threshold``; here it gets the gain
+        ``g = P_v / (P_v + R_v)`` (at most ``update_gain``) where ``R_v`` is the
+        cluster-robust variance of the match along ``v`` alone, so that a direction
+        with little information moves the pose little, one with none not at all, and
+        one along which ``P`` has grown by odometry (a long wall) is pulled back as
+        far as the map supports it. ``P`` is updated like the constrained directions,
+        with the AR(1) weight of the gain actually used, so that repeated matches of
+        the same view (standing still, ``rho = 1``) bring ``P_v`` down to ``R_v`` and
+        not to zero. The measurement is the least-squares optimum along ``v`` (one
+        Newton step on the point-to-surface residuals from the solution), which does
+        not depend on how far the damped solver got along ``v``.
+        Returns the new pose ``(3,)``; updates ``P``.
+        """
+        e = np.array([v[0], v[1], 0.0])
+        w = np.exp(-(sdf * sdf) / (2.0 * self.field.sigma_m**2))
+        av = n @ v  # d(sdf)/d(shift along v) per point
+        info = float((w * av * av).sum())
+        if not info > 1e-6 * float(w.sum()):  # no surface faces v at all
+            return new
+        step = -float((w * av * sdf).sum()) / info
+        z = float(e @ (best - pred)) + step
+        r_v = float(self._match_covariance(q, n, sdf, best, e[:, None])[0, 0])
+        s_p = float(e @ self.P @ e)
+        if not (r_v > 0.0 and s_p > 0.0):
+            return new
+        g = min(s_p / (s_p + r_v), u)
+        f = (1.0 + (1.0 - g) * rho) / max(1.0 - (1.0 - g) * rho, 1e-9)
+        kv = g * np.outer(e, e)
+        ikv = np.eye(3) - kv
+        self.P = ikv @ self.P @ ikv.T + f * g * g * r_v * np.outer(e, e)
+        out: F64 = new + g * z * e
+        return out
+
     def update(self, observation: Observation, odom_pose: SE2) -> PoseEstimate | None:
         """Run one neo localization update if ``loc_update_time`` has passed since the last one."""
         if not self._initialized:
@@ -497,16 +545,19 @@ class ScanMatcher:
                     cols.append(np.array([0.0, 0.0, 1.0]))
                 basis = np.column_stack(cols)
             proj = basis @ basis.T
+            # the match error is correlated with the previous one by rho (patches still in
+            # view); a low pass of gain u passes an AR(1) error of correlation rho with the
+            # steady-state weight (1 + (1-u) rho) / (1 - (1-u) rho) times the white one
+            rho = math.exp(-dist_moved / p.decorrelation_length_m)
+            f = (1.0 + (1.0 - u) * rho) / max(1.0 - (1.0 - u) * rho, 1e-9)
             new = pred_a + u * (proj @ delta)
             r_u = self._match_covariance(q, nrm, sdf_best, best_pose, basis)
             k = u * proj
             ik = np.eye(3) - k
-            # the match error is correlated with the previous one by rho (patches still in
-            # view); a low pass of gain u passes an AR(1) error of correlation rho with the
-            # steady-state weight (1 + (1-u) rho) / (1 - (1-u) rho) times the white one
-            rho = math.exp(-dist_moved / p.correlation_length_m)
-            f = (1.0 + (1.0 - u) * rho) / max(1.0 - (1.0 - u) * rho, 1e-9)
             self.P = ik @ self.P @ ik.T + f * (k @ basis @ r_u @ basis.T @ k.T)
+            if mode is not ConstraintMode.TWO_D and p.weak_constraints:
+                v = evecs[:, 1]
+                new = self._weak_update(new, pred_a, best_pose, v, q=q, n=nrm, sdf=sdf_best, u=u, rho=rho)
         self.P = 0.5 * (self.P + self.P.T)
         new_pose = SE2(float(new[0]), float(new[1]), wrap_angle(float(new[2])))
         self._map_to_odom = new_pose * odom_pose.inverse()
