@@ -73,8 +73,9 @@ from amrdock.localization import (
 )
 from amrdock.localization.params import TUNED_AMCL_ALPHAS, TUNED_AMCL_SENSOR_MODEL, tuned_amcl_params
 from amrdock.maps.grid import OccupancyGrid
-from amrdock.messages import Imu, LaserScan, Odometry
+from amrdock.messages import LaserScan
 from amrdock.runtime.bus import Bus
+from amrdock.runtime.nodes import feed_ekf
 from amrdock.scan.merge import MergerParams, ScanMerger
 from amrdock.sim.driver import RouteDriver
 from amrdock.sim.mapping import world_map
@@ -170,18 +171,9 @@ class LocalizationHarness:
         self.samples = {name: _Samples() for name in self.localizers}
         self.score_from_s = score_from_s
         self._scans: dict[str, LaserScan] = {}
-        bus.subscribe("/wheel/odom", self._on_odom)
-        bus.subscribe("/imu/data", self._on_imu)
+        feed_ekf(bus, self.ekf, ekf_params)
         for lidar in robot.lidars:
             bus.subscribe(f"/{lidar.name}/scan", self._on_scan)
-
-    def _on_odom(self, msg: object) -> None:
-        assert isinstance(msg, Odometry)
-        self.ekf.update_odometry(msg)
-
-    def _on_imu(self, msg: object) -> None:
-        assert isinstance(msg, Imu)
-        self.ekf.update_imu(msg)
 
     def _on_scan(self, msg: object) -> None:
         assert isinstance(msg, LaserScan)

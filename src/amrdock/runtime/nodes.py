@@ -45,7 +45,14 @@ from amrdock.perception.node import DockPerceptionNode
 from amrdock.runtime.bus import Bus
 from amrdock.scan.merge import MergedScan, MergerParams, ScanMerger
 
-__all__ = ["DockPerceptionBusNode", "EkfNode", "LocalizerNode", "ObservationSource", "ScanMergerNode"]
+__all__ = [
+    "DockPerceptionBusNode",
+    "EkfNode",
+    "LocalizerNode",
+    "ObservationSource",
+    "ScanMergerNode",
+    "feed_ekf",
+]
 
 
 class ScanMergerNode:
@@ -108,6 +115,22 @@ class ScanMergerNode:
             )
 
 
+def feed_ekf(bus: Bus, ekf: OdomEkf, params: EkfParams) -> None:
+    """Subscribe ``ekf`` to its two inputs on ``bus``: ``params.odom0`` (Odometry, wheel
+    twist) and ``params.imu0`` (Imu, yaw rate)."""
+
+    def on_odom(msg: object) -> None:
+        assert isinstance(msg, Odometry)
+        ekf.update_odometry(msg)
+
+    def on_imu(msg: object) -> None:
+        assert isinstance(msg, Imu)
+        ekf.update_imu(msg)
+
+    bus.subscribe(params.odom0, on_odom)
+    bus.subscribe(params.imu0, on_imu)
+
+
 class EkfNode:
     """robot_localization-style ``ekf_filter_node``: fuses ``/wheel/odom`` and ``/imu/data``;
     publishes ``/odom`` (Odometry) and ``/tf`` (``odom -> base_footprint``) at
@@ -120,19 +143,10 @@ class EkfNode:
         self.ekf = OdomEkf(self.params, start_s=start_s)
         self.period_ns = round(1e9 / self.params.frequency)
         self._timed_out: tuple[str, ...] = ()
-        bus.subscribe(self.params.odom0, self._on_odom)
-        bus.subscribe(self.params.imu0, self._on_imu)
+        feed_ekf(bus, self.ekf, self.params)
         bus.advertise("/odom", Odometry)
         bus.advertise("/tf", TFMessage)
         bus.advertise("/diagnostics", DiagnosticArray)
-
-    def _on_odom(self, msg: object) -> None:
-        assert isinstance(msg, Odometry)
-        self.ekf.update_odometry(msg)
-
-    def _on_imu(self, msg: object) -> None:
-        assert isinstance(msg, Imu)
-        self.ekf.update_imu(msg)
 
     def tick(self, now_ns: int) -> None:
         now_s = now_ns * 1e-9
