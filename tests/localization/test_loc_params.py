@@ -145,3 +145,14 @@ def test_builtin_parameter_files() -> None:
     assert robot["ekf_filter_node"] == defaults["ekf_filter_node"]
     with pytest.raises(ConfigError, match=r"not a built-in id \(built-ins: amr-v1, thesis\)"):
         load_localization_params("amr-v2")
+
+
+def test_an_existing_file_wins_over_a_builtin_of_the_same_name(tmp_path: Path, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    Path("thesis").write_text("neo_localization2_node:\n  ros__parameters:\n    update_gain: 0.9\n")
+    assert load_localization_params("thesis")["neo_localization2_node"].update_gain == 0.9
+    Path("thesis").write_text("neo_localization2_node:\n  ros__parameters:\n    update_gain: 2.0\n")
+    with pytest.raises(ConfigError) as info:
+        load_localization_params("thesis")
+    err = info.value
+    assert err.file == "thesis" and err.key == "neo_localization2_node.ros__parameters.update_gain"

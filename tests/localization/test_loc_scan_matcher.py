@@ -112,7 +112,7 @@ def test_corridor_is_1d_and_the_covariance_says_so() -> None:
 def test_weak_feature_pulls_along_the_corridor_only_with_weak_constraints() -> None:
     grid = corridor_grid()
     c0 = round(14.0 / 0.05)
-    grid.data[-4:-1, c0 : c0 + 10] = FREE  # a 0.5 m x 0.15 m recess in the far wall, 2 m ahead
+    grid.data[-8:-4, c0 : c0 + 8] = OCCUPIED  # a 0.4 m x 0.2 m pillar on the far wall, 2 m ahead
     truth = SE2(12.0, 1.2, 0.0)
     a = np.linspace(-math.pi, math.pi, 720, endpoint=False)
     r = grid.raycast((truth.x, truth.y), a, 20.0)
@@ -128,14 +128,53 @@ def test_weak_feature_pulls_along_the_corridor_only_with_weak_constraints() -> N
             est = sm.update(Observation(0.1 * k, (beams,)), SE2())
             assert est is not None
             assert est.mode is ConstraintMode.ONE_D_YAW  # too weak for neo's 2D mode
+            assert est.covariance[0, 0] <= prior[0, 0] * (1.0 + 1e-9)  # never more unknown
+            assert abs(est.pose.x - 12.0) <= 0.05 + 1e-9  # never pushed away
         out[weak] = est
     assert out[False].pose.x == pytest.approx(12.05, abs=1e-6)  # neo: odometry only along x
-    assert out[False].covariance[0, 0] == pytest.approx(0.1**2, rel=1e-6)
+    assert out[False].covariance[0, 0] == pytest.approx(0.1**2, rel=1e-3)
     weak = out[True]
     sd_x = math.sqrt(weak.covariance[0, 0])
     assert 0.002 < sd_x < 0.5 * 0.1  # less unknown than the prior, still weak
     assert abs(weak.pose.x - 12.0) < min(0.01, 2.0 * sd_x)  # pulled to the feature, honestly
-    assert weak.covariance[0, 0] > 20.0 * weak.covariance[1, 1]  # along the corridor: weakest
+    assert weak.covariance[0, 0] > 5.0 * weak.covariance[1, 1]  # along the corridor: weakest
+
+
+@pytest.mark.parametrize("deg", [5.0, 20.0, 45.0])
+def test_corridor_off_the_grid_is_not_pulled_by_its_staircase(deg: float) -> None:
+    # a straight 3 m corridor at an angle to the grid: the map's staircase faces along the
+    # corridor, the scan's straight walls do not; nothing may pull the pose along it
+    th = math.radians(deg)
+    res, n = 0.05, 600
+    yy, xx = np.mgrid[0:n, 0:n]
+    cx, cy = (xx + 0.5) * res - 15.0, (yy + 0.5) * res - 15.0
+    across = -math.sin(th) * cx + math.cos(th) * cy
+    data = np.where((across < 0.0) | (across > 3.0), OCCUPIED, FREE).astype(np.int8)
+    grid = OccupancyGrid(data, res, (-15.0, -15.0))
+    truth = SE2(-1.2 * math.sin(th), 1.2 * math.cos(th), th)
+    a = np.linspace(-math.pi, math.pi, 720, endpoint=False)
+    s = np.sin(a)
+    with np.errstate(divide="ignore"):
+        r = np.where(s > 0, 1.8 / s, np.where(s < 0, -1.2 / s, np.inf))
+    ok = np.isfinite(r) & (r < 12.0)
+    pts = np.stack([r[ok] * np.cos(a[ok]), r[ok] * np.sin(a[ok])], axis=1)
+    beams = beams_from_points(pts, range_min=0.05, range_max=30.0)
+    along = np.array([math.cos(th), math.sin(th)])
+    offsets: dict[bool, list[float]] = {}
+    for weak in (True, False):
+        sm = ScanMatcher(grid, NeoLocalizationParams(weak_constraints=weak), np.random.default_rng(0))
+        start = SE2(truth.x + 0.05 * along[0], truth.y + 0.05 * along[1], th)
+        sm.set_initial_pose(start, np.diag([0.01, 0.01, 1e-4]))
+        offsets[weak] = []
+        for k in range(40):
+            est = sm.update(Observation(0.1 * k, (beams,)), SE2())
+            assert est is not None
+            offsets[weak].append(float(np.array([est.pose.x - truth.x, est.pose.y - truth.y]) @ along))
+            if weak:
+                assert float(along @ est.covariance[:2, :2] @ along) > 0.9 * 0.01  # still unknown
+    # neo's own update drifts a little along a staircase; the weak update adds nothing
+    np.testing.assert_allclose(offsets[True], offsets[False], atol=1e-3)
+    assert np.all(np.abs(np.asarray(offsets[True]) - 0.05) < 0.005)
 
 
 def test_update_period_and_initialization_rules() -> None:

@@ -57,20 +57,22 @@ def builtin_ids(folder: str) -> tuple[str, ...]:
 
 
 def read_builtin_or_file(id_or_path: str | Path, folder: str, kind: str) -> tuple[Any, str]:
-    """YAML of a built-in (by id, from ``amrdock/data/<folder>``) or of a file (by path).
+    """YAML of a file (by path) or of a built-in (by id, from ``amrdock/data/<folder>``).
+
+    An existing file wins over a built-in of the same name.
 
     Returns:
         ``(data, file)`` where ``file`` names the source for error messages.
     """
     text = str(id_or_path)
+    if Path(text).is_file():
+        return read_yaml(text), text
     known = builtin_ids(folder)
     if text in known:
         with resources.as_file(resources.files("amrdock") / "data" / folder / f"{text}.yaml") as p:
             return read_yaml(p), f"<builtin {kind} {text}>"
-    if not Path(text).is_file():
-        names = ", ".join(known)
-        raise ConfigError(text, "", f"no such {kind} file, and not a built-in id (built-ins: {names})")
-    return read_yaml(text), text
+    names = ", ".join(known)
+    raise ConfigError(text, "", f"no such {kind} file, and not a built-in id (built-ins: {names})")
 
 
 def _join(prefix: str, key: str | int) -> str:

@@ -6,7 +6,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from amrdock.config._validate import builtin_ids, from_mapping, read_builtin_or_file, read_yaml
+from amrdock.config._validate import from_mapping, read_builtin_or_file, read_yaml
 from amrdock.errors import ConfigError
 
 __all__ = ["load_ros_params"]
@@ -23,7 +23,8 @@ def load_ros_params(
 
     Args:
         path: the parameter file, or ``None`` for all defaults; with
-            ``builtin_folder`` also the id of a file in ``amrdock/data/<builtin_folder>``.
+            ``builtin_folder`` also the id of a file in ``amrdock/data/<builtin_folder>``
+            (an existing file of that name wins).
         schema: node name -> dataclass of its ``ros__parameters``.
         allow_unknown_nodes: accept node sections not in ``schema`` (for files
             shared with other ROS nodes).
@@ -34,9 +35,7 @@ def load_ros_params(
     raw: Any
     if path is None:
         raw, file = {}, "<defaults>"
-    elif builtin_folder is not None and (
-        str(path) in builtin_ids(builtin_folder) or not Path(path).is_file()
-    ):
+    elif builtin_folder is not None:
         raw, file = read_builtin_or_file(path, builtin_folder, "parameter")
     else:
         raw, file = read_yaml(path), str(path)

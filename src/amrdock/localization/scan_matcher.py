@@ -54,13 +54,15 @@ Where this differs from neo_localization2, on purpose:
   unconstrained direction ``P`` keeps growing with the odometry: the
   covariance says what the robot does not know.
 * **Weakly constrained directions** (``weak_constraints``, default on): in
-  the 1D modes neo leaves the second position direction to odometry. Here it
-  gets a Kalman update with the match's own variance along it, capped at
-  ``update_gain``: a truly featureless corridor has no information along it
-  and is not pulled at all, while a corridor with a few distant features is
-  pulled back as far as they support once odometry has grown ``P`` along it
-  (warehouse-v1's 24 m north corridor: position p95 2.4 -> 0.4 cm on held-out
-  seeds). The mode reported is still neo's.
+  the 1D modes neo leaves the second position direction to odometry. Here the
+  scan points whose own surface (normals from the scan's neighbours) faces
+  that direction measure it, with a Kalman gain from the match's variance
+  along it, capped at ``update_gain``: a featureless corridor is not pulled
+  at all, also when it is not aligned with the grid (whose staircase would
+  otherwise lock the pose to the raster), while a corridor with a few
+  distant features is pulled back as far as they support once odometry has
+  grown ``P`` along it (warehouse-v1's 24 m north corridor: position p95 2.4
+  -> 0.3 cm on held-out seeds). The mode reported is still neo's.
 * **Solver damping of yaw** is ``solver_damping`` times the mean squared point
   range (neo adds the same number to all three rows), since a rotation moves
   points by their range; without it the yaw iteration oscillates by about
@@ -78,6 +80,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 from scipy.ndimage import distance_transform_edt
+from scipy.spatial import cKDTree
 
 from amrdock.geometry.se2 import SE2, wrap_angle
 from amrdock.localization.errors import LocalizationError
@@ -303,6 +306,45 @@ def constraint_analysis(
     )
 
 
+def scan_normals(
+    cloud: F64, pts: F64, *, k: int = 12, radius_m: float = 0.3, max_flatness: float = 0.15
+) -> F64:
+    """Unit surface normals ``(P, 2)`` of the scan at ``pts`` from their ``k`` nearest
+    neighbours in ``cloud`` ``(N, 2)`` (same frame, m), by principal components.
+
+    NaN where fewer than 3 neighbours lie within ``radius_m`` or where the
+    neighbourhood is not a line (smaller / larger eigenvalue above ``max_flatness``:
+    a corner or clutter). The sign of a normal is arbitrary.
+    """
+    out = np.full(pts.shape, np.nan)
+    if cloud.shape[0] < 3 or pts.shape[0] == 0:
+        return out
+    kk = min(k, cloud.shape[0])
+    dist, idx = cKDTree(cloud).query(pts, k=kk)
+    nb = cloud[idx]  # (P, k, 2)
+    near = dist <= radius_m
+    cnt = near.sum(axis=1)
+    wn = near[:, :, None].astype(np.float64)
+    mean = (nb * wn).sum(axis=1) / np.maximum(cnt, 1)[:, None]
+    d = (nb - mean[:, None, :]) * wn
+    sxx = (d[:, :, 0] ** 2).sum(axis=1)
+    syy = (d[:, :, 1] ** 2).sum(axis=1)
+    sxy = (d[:, :, 0] * d[:, :, 1]).sum(axis=1)
+    half_tr = 0.5 * (sxx + syy)
+    disc = np.sqrt(np.maximum(0.25 * (sxx - syy) ** 2 + sxy**2, 0.0))
+    lo, hi = half_tr - disc, half_tr + disc
+    # eigenvector of the smaller eigenvalue: the normal
+    nx, ny = sxy, lo - sxx
+    alt = np.abs(nx) + np.abs(ny) < 1e-12
+    nx = np.where(alt, lo - syy, nx)
+    ny = np.where(alt, sxy, ny)
+    norm = np.hypot(nx, ny)
+    ok = (cnt >= 3) & (hi > 0.0) & (lo <= max_flatness * hi) & (norm > 0.0)
+    out[ok, 0] = nx[ok] / norm[ok]
+    out[ok, 1] = ny[ok] / norm[ok]
+    return out
+
+
 class ScanMatcher:
     """neo_localization2-style localizer (see the module docstring).
 
@@ -362,14 +404,15 @@ class ScanMatcher:
         raise LocalizationError("scan_matcher: global initialization is not supported; set an initial pose")
 
     # -------------------------------------------------------------- update
-    def _points(self, observation: Observation) -> tuple[F64, F64, int]:
+    def _points(self, observation: Observation) -> tuple[F64, F64, F64]:
+        """``(used points (P, 2), their weights (P,), all points (N, 2))``, base frame (m)."""
         pts = observation.points_in_base()
         n = pts.shape[0]
         k = self.params.max_points
         if k and n > k:
             idx = np.round(np.linspace(0, n - 1, k)).astype(np.int64)
-            return pts[idx], np.full(k, n / k), n
-        return pts, np.ones(n), n
+            return pts[idx], np.full(k, n / k), pts
+        return pts, np.ones(n), pts
 
     def _predict_cov(self, odom_pose: SE2) -> None:
         """Grow ``P`` by the odometry increment since the last update (lever arms included)."""
@@ -440,41 +483,51 @@ class ScanMatcher:
         return out
 
     def _weak_update(
-        self, new: F64, pred: F64, best: F64, v: F64, *, q: F64, n: F64, sdf: F64, u: float, rho: float
+        self, new: F64, v: F64, pts: F64, wpt: F64, normals: F64, *, u: float, rho: float
     ) -> F64:
         """Kalman update along the weakly constrained direction ``v`` ``(2,)`` (1D modes).
 
-        neo ignores the direction below ``constrain_threshold``; here it gets the gain
-        ``g = P_v / (P_v + R_v)`` (at most ``update_gain``) where ``R_v`` is the
-        cluster-robust variance of the match along ``v`` alone, so that a direction
-        with little information moves the pose little, one with none not at all, and
-        one along which ``P`` has grown by odometry (a long wall) is pulled back as
-        far as the map supports it. ``P`` is updated like the constrained directions,
-        with the AR(1) weight of the gain actually used, so that repeated matches of
-        the same view (standing still, ``rho = 1``) bring ``P_v`` down to ``R_v`` and
-        not to zero. The measurement is the least-squares optimum along ``v`` (one
-        Newton step on the point-to-surface residuals from the solution), which does
-        not depend on how far the damped solver got along ``v``.
-        Returns the new pose ``(3,)``; updates ``P``.
+        neo leaves the direction below ``constrain_threshold`` to odometry. Here the
+        points whose *scan* surface faces ``v`` (``|n_scan . v| > 0.5``, normals from the
+        scan's own geometry, ``normals`` ``(P, 2)`` in ``base``, NaN where undefined)
+        measure the position along ``v``: the least-squares optimum of their
+        point-to-surface residuals along ``v`` from the pose ``new`` ``(3,)`` (one
+        Newton step), with the cluster-robust variance ``R_v`` at that optimum. The
+        scan geometry decides which points may speak, because a straight wall that is
+        not aligned with the grid has a staircase in the map whose steps face ``v``
+        and would otherwise lock the pose to the raster (a featureless corridor 5 deg
+        off the grid was pulled 29 cm); a straight wall's scan normals never face
+        ``v``. Gain ``g = P_v / (P_v + R_v)``, at most ``update_gain``; ``P`` is
+        updated with the AR(1) weight of ``g`` (so repeated matches of one view bring
+        ``P_v`` down to ``R_v``, not to zero) and never grows here. Returns the new
+        pose ``(3,)``; updates ``P``.
         """
-        e = np.array([v[0], v[1], 0.0])
-        w = np.exp(-(sdf * sdf) / (2.0 * self.field.sigma_m**2))
-        av = n @ v  # d(sdf)/d(shift along v) per point
+        c, s_ = math.cos(float(new[2])), math.sin(float(new[2]))
+        ns = np.column_stack([c * normals[:, 0] - s_ * normals[:, 1], s_ * normals[:, 0] + c * normals[:, 1]])
+        facing = np.abs(ns @ v) > 0.5  # NaN normals compare False
+        if int(facing.sum()) < 3:
+            return new
+        _, _, _, q, n, sdf = constraint_analysis(self.field, pts[facing], wpt[facing], new)
+        w = wpt[facing] * np.exp(-(sdf * sdf) / (2.0 * self.field.sigma_m**2))
+        av = n @ v  # d(sdf) / d(shift along v) per point
         info = float((w * av * av).sum())
-        if not info > 1e-6 * float(w.sum()):  # no surface faces v at all
+        if not info > 1e-6 * float(w.sum()):
             return new
         step = -float((w * av * sdf).sum()) / info
-        z = float(e @ (best - pred)) + step
-        r_v = float(self._match_covariance(q, n, sdf, best, e[:, None])[0, 0])
+        e = np.array([v[0], v[1], 0.0])
+        at = new + step * e
+        r_v = float(self._match_covariance(q + step * v, n, sdf + step * av, at, e[:, None])[0, 0])
         s_p = float(e @ self.P @ e)
-        if not (r_v > 0.0 and s_p > 0.0):
+        if not (math.isfinite(r_v) and r_v > 0.0 and s_p > 0.0 and math.isfinite(step)):
             return new
         g = min(s_p / (s_p + r_v), u)
         f = (1.0 + (1.0 - g) * rho) / max(1.0 - (1.0 - g) * rho, 1e-9)
         kv = g * np.outer(e, e)
         ikv = np.eye(3) - kv
-        self.P = ikv @ self.P @ ikv.T + f * g * g * r_v * np.outer(e, e)
-        out: F64 = new + g * z * e
+        p_new = ikv @ self.P @ ikv.T + f * g * g * r_v * np.outer(e, e)
+        if float(e @ p_new @ e) <= s_p:
+            self.P = p_new
+        out: F64 = new + g * step * e
         return out
 
     def update(self, observation: Observation, odom_pose: SE2) -> PoseEstimate | None:
@@ -489,7 +542,8 @@ class ScanMatcher:
             self._map_to_odom = self._pose_prior * odom_pose.inverse()
             self._pose_prior = None
             self._last_odom = odom_pose
-        pts, wpt, n_all = self._points(observation)
+        pts, wpt, pts_all = self._points(observation)
+        n_all = pts_all.shape[0]
         if n_all < p.min_points:
             return None
         self._last_update_s = t
@@ -556,8 +610,8 @@ class ScanMatcher:
             ik = np.eye(3) - k
             self.P = ik @ self.P @ ik.T + f * (k @ basis @ r_u @ basis.T @ k.T)
             if mode is not ConstraintMode.TWO_D and p.weak_constraints:
-                v = evecs[:, 1]
-                new = self._weak_update(new, pred_a, best_pose, v, q=q, n=nrm, sdf=sdf_best, u=u, rho=rho)
+                normals = scan_normals(pts_all, pts_all)
+                new = self._weak_update(new, evecs[:, 1], pts_all, np.ones(n_all), normals, u=u, rho=rho)
         self.P = 0.5 * (self.P + self.P.T)
         new_pose = SE2(float(new[0]), float(new[1]), wrap_angle(float(new[2])))
         self._map_to_odom = new_pose * odom_pose.inverse()

@@ -1,6 +1,9 @@
 # The localization parameters of the thesis (sections 4.3.2 and 4.3.5), names and
 # values as printed there. They are also amrdock's defaults: loading this file gives
 # the same objects as loading no file (tests/localization/test_loc_params.py).
+# amrdock's extensions keep their own defaults here (neo_localization2_node:
+# weak_constraints: true, decorrelation_length_m: 0.3, max_points: 300, ...; amcl:
+# field_interpolation: false); set weak_constraints: false for neo's 1D behaviour.
 amcl:
   ros__parameters:
     use_sim_time: true
