@@ -18,7 +18,7 @@ from amrdock.localization import (
     ScanMatcher,
     beams_from_points,
 )
-from amrdock.localization.scan_matcher import SurfaceField, _solve
+from amrdock.localization.scan_matcher import SurfaceField, _solve, scan_normals
 from amrdock.maps.grid import FREE, OCCUPIED, OccupancyGrid
 
 
@@ -41,6 +41,20 @@ def corridor_points(pose: SE2, n: int = 400, width_m: float = 3.0) -> np.ndarray
         r = np.where(s > 0, (width_m - pose.y) / s, np.where(s < 0, -pose.y / s, np.inf))
     ok = np.isfinite(r) & (r < 25.0)
     return np.stack([r[ok] * np.cos(a[ok]), r[ok] * np.sin(a[ok])], axis=1)
+
+
+def test_scan_normals_follow_the_scan_not_the_index_order() -> None:
+    rng = np.random.default_rng(0)
+    t = np.linspace(0.0, 1.0, 101)
+    wall = np.stack([2.0 + 0.3 * t, 1.0 - 1.0 * t], axis=1)  # a line, normal ~(0.958, 0.287)
+    noisy = wall + rng.normal(0.0, 0.002, wall.shape)
+    corner = np.concatenate([np.stack([t, np.zeros_like(t)], 1), np.stack([np.ones_like(t), t], 1)[1:]])
+    n = scan_normals(noisy, np.arange(len(noisy)))
+    expect = np.array([1.0, 0.3]) / math.hypot(1.0, 0.3)
+    assert np.all(np.abs(np.abs(n @ expect) - 1.0) < 0.01)
+    nc = scan_normals(corner, np.arange(len(corner)))
+    assert np.all(np.isnan(nc[99:102, 0]))  # the corner is not a surface
+    np.testing.assert_allclose(np.abs(nc[:90, 1]), 1.0, atol=1e-9)  # the x-axis leg: normal along y
 
 
 def test_field_peaks_on_the_face_of_thick_walls() -> None:
@@ -109,35 +123,69 @@ def test_corridor_is_1d_and_the_covariance_says_so() -> None:
     assert sm.sample_std_xy == pytest.approx(min(0.5, std_xy + 10 * 0.1 * 0.01))
 
 
-def test_weak_feature_pulls_along_the_corridor_only_with_weak_constraints() -> None:
+def pillar_corridor(pillars: list[tuple[float, int]]) -> OccupancyGrid:
+    """:func:`corridor_grid` with 0.4 m wide pillars ``(x_m, depth_cells)`` on the far wall."""
     grid = corridor_grid()
-    c0 = round(14.0 / 0.05)
-    grid.data[-8:-4, c0 : c0 + 8] = OCCUPIED  # a 0.4 m x 0.2 m pillar on the far wall, 2 m ahead
+    for x0, depth in pillars:
+        c0 = round(x0 / 0.05)
+        grid.data[-4 - depth : -4, c0 : c0 + 8] = OCCUPIED
+    return grid
+
+
+def weak_run(map_grid: OccupancyGrid, world: OccupancyGrid, *, weak: bool, noise_m: float = 0.01) -> list:
+    """40 updates standing at (12, 1.2) seeing ``world`` (raycast, noisy), starting 5 cm off in x."""
     truth = SE2(12.0, 1.2, 0.0)
     a = np.linspace(-math.pi, math.pi, 720, endpoint=False)
-    r = grid.raycast((truth.x, truth.y), a, 20.0)
-    ok = np.isfinite(r)
-    pts = np.stack([r[ok] * np.cos(a[ok]), r[ok] * np.sin(a[ok])], axis=1)
-    beams = beams_from_points(pts, range_min=0.05, range_max=30.0)
+    r0 = world.raycast((truth.x, truth.y), a, 20.0)
+    ok = np.isfinite(r0)
+    rng = np.random.default_rng(0)
     prior = np.diag([0.1**2, 0.01**2, 0.01**2])
-    out = {}
-    for weak in (True, False):
-        sm = ScanMatcher(grid, NeoLocalizationParams(weak_constraints=weak), np.random.default_rng(0))
-        sm.set_initial_pose(SE2(12.05, 1.2, 0.0), prior)
-        for k in range(40):
-            est = sm.update(Observation(0.1 * k, (beams,)), SE2())
-            assert est is not None
-            assert est.mode is ConstraintMode.ONE_D_YAW  # too weak for neo's 2D mode
-            assert est.covariance[0, 0] <= prior[0, 0] * (1.0 + 1e-9)  # never more unknown
-            assert abs(est.pose.x - 12.0) <= 0.05 + 1e-9  # never pushed away
-        out[weak] = est
-    assert out[False].pose.x == pytest.approx(12.05, abs=1e-6)  # neo: odometry only along x
-    assert out[False].covariance[0, 0] == pytest.approx(0.1**2, rel=1e-3)
-    weak = out[True]
-    sd_x = math.sqrt(weak.covariance[0, 0])
-    assert 0.002 < sd_x < 0.5 * 0.1  # less unknown than the prior, still weak
-    assert abs(weak.pose.x - 12.0) < min(0.01, 2.0 * sd_x)  # pulled to the feature, honestly
-    assert weak.covariance[0, 0] > 5.0 * weak.covariance[1, 1]  # along the corridor: weakest
+    sm = ScanMatcher(map_grid, NeoLocalizationParams(weak_constraints=weak), np.random.default_rng(0))
+    sm.set_initial_pose(SE2(12.05, 1.2, 0.0), prior)
+    out = []
+    for k in range(40):
+        r = r0[ok] + noise_m * rng.standard_normal(int(ok.sum()))
+        pts = np.stack([r * np.cos(a[ok]), r * np.sin(a[ok])], axis=1)
+        est = sm.update(
+            Observation(0.1 * k, (beams_from_points(pts, range_min=0.05, range_max=30.0),)), SE2()
+        )
+        assert est is not None
+        assert est.mode is ConstraintMode.ONE_D_YAW  # too weak for neo's 2D mode
+        assert est.covariance[0, 0] <= prior[0, 0] * (1.0 + 1e-9)  # never more unknown
+        out.append(est)
+    return out
+
+
+def test_weak_features_pull_along_the_corridor_only_with_weak_constraints() -> None:
+    grid = pillar_corridor([(14.0, 4), (15.5, 8)])  # two faces towards the robot, at 2 and 3.5 m
+    neo = weak_run(grid, grid, weak=False)[-1]
+    assert neo.pose.x == pytest.approx(12.05, abs=1e-6)  # neo: odometry only along x
+    assert neo.covariance[0, 0] == pytest.approx(0.1**2, rel=1e-3)
+    runs = weak_run(grid, grid, weak=True)
+    errs = np.array([e.pose.x - 12.0 for e in runs])
+    sds = np.sqrt([e.covariance[0, 0] for e in runs])
+    assert np.all(np.abs(errs) <= 0.05 + 1e-9)  # never pushed away
+    assert np.all(np.abs(errs) <= 3.0 * sds)  # never claims more than it knows
+    assert 0.002 < sds[-1] < 0.5 * 0.1  # less unknown than the prior, still weak
+    assert abs(errs[-1]) < 0.01
+    assert runs[-1].covariance[0, 0] > 5.0 * runs[-1].covariance[1, 1]  # along the corridor: weakest
+
+
+def test_one_surface_or_an_unmapped_object_does_not_fool_the_weak_update() -> None:
+    # a single surface facing along the corridor could be an unmapped object: no pull
+    one = pillar_corridor([(14.0, 4)])
+    last = weak_run(one, one, weak=True)[-1]
+    assert last.pose.x == pytest.approx(12.05, abs=1e-6)
+    # an unmapped box 10 cm in front of one of two mapped faces: pulled, but honestly
+    grid = pillar_corridor([(14.0, 4), (15.5, 8)])
+    world = OccupancyGrid(grid.data.copy(), grid.resolution_m, grid.origin_xy)
+    c0 = round(14.0 / 0.05)
+    world.data[-10:-4, c0 - 2 : c0] = OCCUPIED
+    runs = weak_run(grid, world, weak=True)
+    errs = np.array([e.pose.x - 12.0 for e in runs])
+    sds = np.sqrt([e.covariance[0, 0] for e in runs])
+    assert np.all(np.abs(errs) <= 3.0 * sds)
+    assert np.all(np.abs(errs) <= 0.07)  # at most 2 cm worse than the 5 cm it started with
 
 
 @pytest.mark.parametrize("deg", [5.0, 20.0, 45.0])

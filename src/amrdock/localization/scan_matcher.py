@@ -54,15 +54,18 @@ Where this differs from neo_localization2, on purpose:
   unconstrained direction ``P`` keeps growing with the odometry: the
   covariance says what the robot does not know.
 * **Weakly constrained directions** (``weak_constraints``, default on): in
-  the 1D modes neo leaves the second position direction to odometry. Here the
-  scan points whose own surface (normals from the scan's neighbours) faces
-  that direction measure it, with a Kalman gain from the match's variance
-  along it, capped at ``update_gain``: a featureless corridor is not pulled
-  at all, also when it is not aligned with the grid (whose staircase would
-  otherwise lock the pose to the raster), while a corridor with a few
-  distant features is pulled back as far as they support once odometry has
-  grown ``P`` along it (warehouse-v1's 24 m north corridor: position p95 2.4
-  -> 0.3 cm on held-out seeds). The mode reported is still neo's.
+  the 1D modes neo leaves the second position direction to odometry. Here
+  the scan points whose own surface (normals from their scan neighbours) and
+  map surface both face that direction measure it, with a Kalman gain from
+  the match's variance along it, capped at ``update_gain`` — but only when
+  at least two such surfaces at different depths agree (one alone cannot
+  tell a position error from an unmapped object in front of it), within a
+  3-sigma gate. A featureless corridor is not pulled at all, also when it is
+  not aligned with the grid (whose staircase would otherwise lock the pose to
+  the raster); a corridor with a few distant features is pulled back as far
+  as they support once odometry has grown ``P`` along it (warehouse-v1's
+  24 m north corridor: position p95 2.4 -> 1.2 cm on held-out seeds). The
+  mode reported is still neo's.
 * **Solver damping of yaw** is ``solver_damping`` times the mean squared point
   range (neo adds the same number to all three rows), since a rotation moves
   points by their range; without it the yaw iteration oscillates by about
@@ -80,7 +83,6 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 from scipy.ndimage import distance_transform_edt
-from scipy.spatial import cKDTree
 
 from amrdock.geometry.se2 import SE2, wrap_angle
 from amrdock.localization.errors import LocalizationError
@@ -307,22 +309,31 @@ def constraint_analysis(
 
 
 def scan_normals(
-    cloud: F64, pts: F64, *, k: int = 12, radius_m: float = 0.3, max_flatness: float = 0.15
+    cloud: F64,
+    idx: NDArray[np.int64],
+    *,
+    half_window: int = 6,
+    radius_m: float = 0.3,
+    max_flatness: float = 0.15,
 ) -> F64:
-    """Unit surface normals ``(P, 2)`` of the scan at ``pts`` from their ``k`` nearest
-    neighbours in ``cloud`` ``(N, 2)`` (same frame, m), by principal components.
+    """Unit surface normals ``(P, 2)`` of the scan at the points ``cloud[idx]``, by principal
+    components of their neighbours in scan order (``idx - half_window .. idx + half_window``
+    within ``radius_m``); ``cloud`` ``(N, 2)`` in any one frame (m).
 
-    NaN where fewer than 3 neighbours lie within ``radius_m`` or where the
-    neighbourhood is not a line (smaller / larger eigenvalue above ``max_flatness``:
-    a corner or clutter). The sign of a normal is arbitrary.
+    Clouds and scans keep each lidar's beams in angular order, so index neighbours are
+    the point's neighbours on its surface; across a depth jump or in a cloud that is
+    not in scan order they fail the radius test. NaN where fewer than 3 neighbours
+    remain or where they do not form a line (smaller / larger eigenvalue above
+    ``max_flatness``: a corner, clutter, noise). The sign of a normal is arbitrary.
     """
-    out = np.full(pts.shape, np.nan)
-    if cloud.shape[0] < 3 or pts.shape[0] == 0:
+    out = np.full((idx.shape[0], 2), np.nan)
+    n_pts = cloud.shape[0]
+    if n_pts < 3 or idx.shape[0] == 0:
         return out
-    kk = min(k, cloud.shape[0])
-    dist, idx = cKDTree(cloud).query(pts, k=kk)
-    nb = cloud[idx]  # (P, k, 2)
-    near = dist <= radius_m
+    nb_idx = idx[:, None] + np.arange(-half_window, half_window + 1)[None, :]
+    inside = (nb_idx >= 0) & (nb_idx < n_pts)
+    nb = cloud[np.clip(nb_idx, 0, n_pts - 1)]  # (P, W, 2)
+    near = inside & (((nb - cloud[idx][:, None, :]) ** 2).sum(axis=2) <= radius_m * radius_m)
     cnt = near.sum(axis=1)
     wn = near[:, :, None].astype(np.float64)
     mean = (nb * wn).sum(axis=1) / np.maximum(cnt, 1)[:, None]
@@ -333,9 +344,10 @@ def scan_normals(
     half_tr = 0.5 * (sxx + syy)
     disc = np.sqrt(np.maximum(0.25 * (sxx - syy) ** 2 + sxy**2, 0.0))
     lo, hi = half_tr - disc, half_tr + disc
-    # eigenvector of the smaller eigenvalue: the normal
+    # eigenvector of the smaller eigenvalue (the normal): (sxy, lo - sxx), or
+    # (lo - syy, sxy) when that vanishes (axis-aligned neighbourhoods)
     nx, ny = sxy, lo - sxx
-    alt = np.abs(nx) + np.abs(ny) < 1e-12
+    alt = np.abs(nx) + np.abs(ny) <= 1e-12 * np.maximum(hi, 1e-300)
     nx = np.where(alt, lo - syy, nx)
     ny = np.where(alt, sxy, ny)
     norm = np.hypot(nx, ny)
@@ -482,51 +494,80 @@ class ScanMatcher:
         out: F64 = loo.T @ loo * ((groups - 1) / max(groups, 1)) + p.range_std_m**2 * inv
         return out
 
-    def _weak_update(
-        self, new: F64, v: F64, pts: F64, wpt: F64, normals: F64, *, u: float, rho: float
-    ) -> F64:
+    def _weak_update(self, new: F64, v: F64, cloud: F64, *, u: float, rho: float) -> F64:
         """Kalman update along the weakly constrained direction ``v`` ``(2,)`` (1D modes).
 
         neo leaves the direction below ``constrain_threshold`` to odometry. Here the
-        points whose *scan* surface faces ``v`` (``|n_scan . v| > 0.5``, normals from the
-        scan's own geometry, ``normals`` ``(P, 2)`` in ``base``, NaN where undefined)
-        measure the position along ``v``: the least-squares optimum of their
-        point-to-surface residuals along ``v`` from the pose ``new`` ``(3,)`` (one
-        Newton step), with the cluster-robust variance ``R_v`` at that optimum. The
-        scan geometry decides which points may speak, because a straight wall that is
-        not aligned with the grid has a staircase in the map whose steps face ``v``
-        and would otherwise lock the pose to the raster (a featureless corridor 5 deg
-        off the grid was pulled 29 cm); a straight wall's scan normals never face
-        ``v``. Gain ``g = P_v / (P_v + R_v)``, at most ``update_gain``; ``P`` is
-        updated with the AR(1) weight of ``g`` (so repeated matches of one view bring
-        ``P_v`` down to ``R_v``, not to zero) and never grows here. Returns the new
-        pose ``(3,)``; updates ``P``.
+        points of ``cloud`` ``(N, 2)`` (base, m; all of them, such points are few)
+        that are inliers at ``new`` (``|sdf| < 2 sigma``) and whose map surface *and*
+        scan surface face ``v`` (``|n . v| > 0.5`` for both; scan normals from the
+        point's neighbours in scan order, :func:`scan_normals`) measure the position
+        along ``v``: the least-squares optimum of their point-to-surface residuals
+        along ``v`` from the pose ``new`` ``(3,)`` (one Newton step, at most
+        ``sigma``), with the cluster-robust variance ``R_v`` looked up at that
+        optimum and at least ``res^2 / 12`` per surface (the map's own representation
+        error, which no residual shows). The scan decides which points may speak
+        because a straight wall that is not aligned with the grid has a staircase in
+        the map whose steps face ``v`` (a featureless corridor 5 deg off the grid was
+        pulled 29 cm); a straight wall's scan normals never face ``v``. Nothing
+        happens unless at least two surfaces at different depths along ``v`` speak
+        (one alone may be an unmapped object in front of a mapped one) and the
+        innovation is within 3 sigma of ``P_v + R_v``. Gain ``g = P_v / (P_v + R_v)``,
+        at most ``update_gain``; ``P`` is updated with the AR(1) weight of ``g`` (so
+        repeated matches of one view bring ``P_v`` down to ``R_v``, not to zero) and
+        the update is skipped if it would let ``P_v`` grow. Returns the new pose
+        ``(3,)``; updates ``P``.
         """
-        c, s_ = math.cos(float(new[2])), math.sin(float(new[2]))
-        ns = np.column_stack([c * normals[:, 0] - s_ * normals[:, 1], s_ * normals[:, 0] + c * normals[:, 1]])
-        facing = np.abs(ns @ v) > 0.5  # NaN normals compare False
-        if int(facing.sum()) < 3:
+        sigma = self.field.sigma_m
+        ones = np.ones(cloud.shape[0])
+        _, _, _, q, n, sdf = constraint_analysis(self.field, cloud, ones, new)
+        cand = np.flatnonzero((np.abs(n @ v) > 0.5) & (np.abs(sdf) < 2.0 * sigma))
+        if cand.size < 3:
             return new
-        _, _, _, q, n, sdf = constraint_analysis(self.field, pts[facing], wpt[facing], new)
-        w = wpt[facing] * np.exp(-(sdf * sdf) / (2.0 * self.field.sigma_m**2))
+        ns = scan_normals(cloud, cand)
+        c, s_ = math.cos(float(new[2])), math.sin(float(new[2]))
+        ns_v = (c * ns[:, 0] - s_ * ns[:, 1]) * v[0] + (s_ * ns[:, 0] + c * ns[:, 1]) * v[1]
+        sel = cand[np.abs(ns_v) > 0.5]  # NaN normals compare False
+        if sel.size < 3:
+            return new
+        q, n, sdf = q[sel], n[sel], sdf[sel]
+        w = np.exp(-(sdf * sdf) / (2.0 * sigma**2))
         av = n @ v  # d(sdf) / d(shift along v) per point
         info = float((w * av * av).sum())
         if not info > 1e-6 * float(w.sum()):
             return new
         step = -float((w * av * sdf).sum()) / info
+        if not (math.isfinite(step) and abs(step) <= sigma):  # beyond the linear range of the field
+            return new
         e = np.array([v[0], v[1], 0.0])
         at = new + step * e
-        r_v = float(self._match_covariance(q + step * v, n, sdf + step * av, at, e[:, None])[0, 0])
+        q_at = q + step * v
+        sdf_at, _, _ = self.field.lookup(q_at[:, 0], q_at[:, 1])
+        r_v = float(
+            self._match_covariance(q_at, n, np.asarray(sdf_at, dtype=np.float64), at, e[:, None])[0, 0]
+        )
+        # surfaces facing v at different depths along v are independent witnesses; one
+        # alone cannot tell a position error from an unmapped object in front of it
+        depth = np.sort(q_at @ v)
+        surfaces = 1 + int((np.diff(depth) > 2.0 * sigma).sum())
+        if surfaces < 2:
+            return new
+        # and each may be off by the map's own representation error, which no residual
+        # shows: at least res^2 / 12 per surface
+        r_v = max(r_v, self.field.res**2 / 12.0 / surfaces)
         s_p = float(e @ self.P @ e)
-        if not (math.isfinite(r_v) and r_v > 0.0 and s_p > 0.0 and math.isfinite(step)):
+        if not (math.isfinite(r_v) and r_v > 0.0 and s_p > 0.0):
+            return new
+        if step * step > 9.0 * (s_p + r_v):  # 3-sigma innovation gate
             return new
         g = min(s_p / (s_p + r_v), u)
         f = (1.0 + (1.0 - g) * rho) / max(1.0 - (1.0 - g) * rho, 1e-9)
         kv = g * np.outer(e, e)
         ikv = np.eye(3) - kv
         p_new = ikv @ self.P @ ikv.T + f * g * g * r_v * np.outer(e, e)
-        if float(e @ p_new @ e) <= s_p:
-            self.P = p_new
+        if float(e @ p_new @ e) > s_p:  # the measurement would add nothing
+            return new
+        self.P = p_new
         out: F64 = new + g * step * e
         return out
 
@@ -610,8 +651,7 @@ class ScanMatcher:
             ik = np.eye(3) - k
             self.P = ik @ self.P @ ik.T + f * (k @ basis @ r_u @ basis.T @ k.T)
             if mode is not ConstraintMode.TWO_D and p.weak_constraints:
-                normals = scan_normals(pts_all, pts_all)
-                new = self._weak_update(new, evecs[:, 1], pts_all, np.ones(n_all), normals, u=u, rho=rho)
+                new = self._weak_update(new, evecs[:, 1], pts_all, u=u, rho=rho)
         self.P = 0.5 * (self.P + self.P.T)
         new_pose = SE2(float(new[0]), float(new[1]), wrap_angle(float(new[2])))
         self._map_to_odom = new_pose * odom_pose.inverse()
