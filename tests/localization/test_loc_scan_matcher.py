@@ -263,9 +263,8 @@ def test_featureless_wall_gives_1d_mode_in_the_simulation(warehouse: Scenario, w
     one_d = sum(m in (ConstraintMode.ONE_D, ConstraintMode.ONE_D_YAW) for m in modes) / len(modes)
     assert one_d > 0.9
     # along the wall (x) the covariance is much larger than across it (y)
-    # along the wall (x) the covariance stays larger than across it (y): the corridor's
-    # few distant features constrain x only weakly (weak_constraints; neo: ratio > 10)
-    assert np.median([c[0, 0] / c[1, 1] for c in covs]) > 2.0
+    # along the wall (x) the covariance is much larger than across it (y)
+    assert np.median([c[0, 0] / c[1, 1] for c in covs]) > 10.0
     s = h.samples["D_scan_matcher"]
     assert np.percentile(s.pos_err_cm, 95) < 2.0 and np.percentile(np.abs(s.yaw_err_deg), 95) < 0.5
 

@@ -88,6 +88,7 @@ __all__ = [
     "ROUTES",
     "TUNED_VARIANTS",
     "VARIANTS",
+    "WEAK_VARIANTS",
     "LocalizationHarness",
     "lidar_plane_map",
     "plot_localization_boxes",
@@ -102,7 +103,9 @@ VARIANTS = ("A_amcl_scan", "B_amcl_cloud", "C_amcl_both", "D_scan_matcher")
 TUNED_VARIANTS = ("A_amcl_scan_tuned", "B_amcl_cloud_tuned", "C_amcl_both_tuned")
 # ablation of the tuned set on variant A: only its alphas, only its sensor model
 ABLATION_VARIANTS = ("A_amcl_scan_alphas", "A_amcl_scan_model")
-ALL_VARIANTS = VARIANTS + TUNED_VARIANTS + ABLATION_VARIANTS
+# the scan matcher with its opt-in weak-direction update (NeoLocalizationParams.weak_constraints)
+WEAK_VARIANTS = ("D_scan_matcher_weak",)
+ALL_VARIANTS = VARIANTS + TUNED_VARIANTS + ABLATION_VARIANTS + WEAK_VARIANTS
 METRICS = ("pos_err_cm", "yaw_err_deg", "cov_xx", "cov_yy", "cov_yawyaw", "nees", "update_ms")
 F64 = NDArray[np.float64]
 
@@ -237,6 +240,7 @@ _SOURCE = {
     "B_amcl_cloud": "cloud",
     "C_amcl_both": "both",
     "D_scan_matcher": "cloud",
+    "D_scan_matcher_weak": "cloud",
     "A_amcl_scan_tuned": "scan",
     "B_amcl_cloud_tuned": "cloud",
     "C_amcl_both_tuned": "both",
@@ -292,6 +296,8 @@ def _make_localizers(
         loc: Localizer
         if v == "D_scan_matcher":
             loc = ScanMatcher(grid, neo_p, rng)
+        elif v == "D_scan_matcher_weak":
+            loc = ScanMatcher(grid, replace(neo_p, weak_constraints=True), rng)
         else:
             loc = Amcl(grid, amcl_by_suffix.get(v.rsplit("_", 1)[1], amcl_p), rng)
         loc.set_initial_pose(start, init_cov)

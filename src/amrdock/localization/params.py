@@ -178,11 +178,11 @@ class NeoLocalizationParams:
     * ``decorrelation_length_m``: distance driven over which successive scan
       matches' errors decorrelate (``rho = exp(-d / decorrelation_length_m)``;
       standing still they are fully correlated whatever its value).
-    * ``weak_constraints``: in the 1D modes, also update the weakly
-      constrained position direction with its Kalman gain (capped at
-      ``update_gain``) instead of leaving it to odometry; false = neo.
-    * ``loc_update_rate`` is accepted as the ROS 2 port's name of
-      ``loc_update_time`` (ms) and overrides it when given.
+    * ``weak_constraints`` (opt-in, default false = neo): in the 1D modes,
+      also update the weakly constrained position direction with a gated
+      Kalman gain when at least two surfaces facing it agree (see
+      :meth:`amrdock.localization.scan_matcher.ScanMatcher._weak_update` for
+      what it gains and the unmapped-object cases that can still fool it).
     """
 
     base_frame: str = "base_footprint"
@@ -223,7 +223,7 @@ class NeoLocalizationParams:
     max_points: int = field(default=300, metadata=rule(ge=0))
     range_std_m: float = field(default=0.01, metadata=rule(ge=0.0))
     correlation_length_m: float = field(default=1.0, metadata=rule(gt=0.0))
-    weak_constraints: bool = True
+    weak_constraints: bool = False
     decorrelation_length_m: float = field(default=0.3, metadata=rule(gt=0.0))
 
     def __post_init__(self) -> None:

@@ -53,19 +53,17 @@ Where this differs from neo_localization2, on purpose:
   (so that standing still ``P`` converges to ``R`` itself). Along an
   unconstrained direction ``P`` keeps growing with the odometry: the
   covariance says what the robot does not know.
-* **Weakly constrained directions** (``weak_constraints``, default on): in
-  the 1D modes neo leaves the second position direction to odometry. Here
-  the scan points whose own surface (normals from their scan neighbours) and
-  map surface both face that direction measure it, with a Kalman gain from
-  the match's variance along it, capped at ``update_gain`` — but only when
-  at least two such surfaces at different depths agree (one alone cannot
-  tell a position error from an unmapped object in front of it), within a
-  3-sigma gate. A featureless corridor is not pulled at all, also when it is
-  not aligned with the grid (whose staircase would otherwise lock the pose to
-  the raster); a corridor with a few distant features is pulled back as far
-  as they support once odometry has grown ``P`` along it (warehouse-v1's
-  24 m north corridor: position p95 2.4 -> 1.2 cm on held-out seeds). The
-  mode reported is still neo's.
+* **Weakly constrained directions** (``weak_constraints``, opt-in; off =
+  neo): in the 1D modes neo leaves the second position direction to
+  odometry. With the option the scan points whose own surface (normals from
+  their scan neighbours) and map surface both face that direction measure
+  it, with a Kalman gain from the match's variance along it, capped at
+  ``update_gain`` — only when at least two such surfaces at different depths
+  agree, within a 3-sigma gate. A featureless corridor is not pulled at all,
+  also when it is not aligned with the grid (whose staircase would otherwise
+  lock the pose to the raster); warehouse-v1's 24 m north corridor goes from
+  2.4-2.6 to 1.2 cm p95 on held-out seeds. It is not the default because
+  unmapped objects can still make it overconfident (see ``_weak_update``).
 * **Solver damping of yaw** is ``solver_damping`` times the mean squared point
   range (neo adds the same number to all three rows), since a rotation moves
   points by their range; without it the yaw iteration oscillates by about
@@ -515,8 +513,17 @@ class ScanMatcher:
         innovation is within 3 sigma of ``P_v + R_v``. Gain ``g = P_v / (P_v + R_v)``,
         at most ``update_gain``; ``P`` is updated with the AR(1) weight of ``g`` (so
         repeated matches of one view bring ``P_v`` down to ``R_v``, not to zero) and
-        the update is skipped if it would let ``P_v`` grow. Returns the new pose
-        ``(3,)``; updates ``P``.
+        ``P`` is left alone where the update would let ``P_v`` grow. Returns the new
+        pose ``(3,)``; updates ``P``.
+
+        Known limits (why it is opt-in): agreement is judged by depth clusters and
+        1 m patches with equal point weights, so an unmapped object in front of the
+        surface that carries most of the points, two unmapped objects with the same
+        offset, an occluder that splits one mapped surface in two, or pillars on a
+        regular pitch (which share their sub-cell offset) can still pull the pose by
+        4-10 times its claimed deviation along ``v`` (adversarial review); and the
+        3-sigma gate can lock the update out once odometry has drifted more than
+        ``odometry_std_xy`` says. neo's behaviour (off) never claims to know ``v``.
         """
         sigma = self.field.sigma_m
         ones = np.ones(cloud.shape[0])
@@ -565,9 +572,8 @@ class ScanMatcher:
         kv = g * np.outer(e, e)
         ikv = np.eye(3) - kv
         p_new = ikv @ self.P @ ikv.T + f * g * g * r_v * np.outer(e, e)
-        if float(e @ p_new @ e) > s_p:  # the measurement would add nothing
-            return new
-        self.P = p_new
+        if float(e @ p_new @ e) <= s_p:  # else: nothing new to learn (standing still), P stays
+            self.P = p_new
         out: F64 = new + g * step * e
         return out
 

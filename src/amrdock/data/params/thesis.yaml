@@ -2,8 +2,8 @@
 # values as printed there. They are also amrdock's defaults: loading this file gives
 # the same objects as loading no file (tests/localization/test_loc_params.py).
 # amrdock's extensions keep their own defaults here (neo_localization2_node:
-# weak_constraints: true, decorrelation_length_m: 0.3, max_points: 300, ...; amcl:
-# field_interpolation: false); set weak_constraints: false for neo's 1D behaviour.
+# decorrelation_length_m: 0.3, max_points: 300, weak_constraints: false, ...; amcl:
+# field_interpolation: false).
 amcl:
   ros__parameters:
     use_sim_time: true
