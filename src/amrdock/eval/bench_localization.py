@@ -17,7 +17,12 @@ scenario's start poses. The stack under test, in sim time:
   - ``B_amcl_cloud``: AMCL on the merged cloud (points in the base frame);
   - ``C_amcl_both``: AMCL on both, one sensor update per source in the same
     filter update (the thesis's "both /scan and /cloud");
-  - ``D_scan_matcher``: the neo_localization2-style scan matcher on the cloud.
+  - ``D_scan_matcher``: the neo_localization2-style scan matcher on the cloud;
+
+  and, beside them, ``*_tuned`` (AMCL with the ``amr-v1`` parameters,
+  :data:`~amrdock.localization.params.TUNED_AMCL_OVERRIDES`),
+  ``A_amcl_scan_alphas`` / ``A_amcl_scan_model`` (only one half of that set:
+  the ablation) and ``D_scan_matcher_weak`` (D with ``weak_constraints``).
 
 All localizers start at the true start pose with a covariance of
 ``init_std_m`` / ``init_std_deg`` and use the default parameters (the
@@ -131,7 +136,7 @@ class _Samples:
 
 
 def _short(variant: str) -> str:
-    """Progress label: ``A``, ``At`` (tuned), ``Aa`` (alphas), ``Am`` (sensor model), ``D``."""
+    """Progress label: ``A``, ``At`` (tuned), ``Aa`` (alphas), ``Am`` (sensor model), ``D``, ``Dw``."""
     head, _, rest = variant.partition("_")
     tail = rest.rsplit("_", 1)[1] if rest.count("_") >= 2 else ""
     return head + tail[:1]
