@@ -203,6 +203,16 @@ def _stamp_s(scan: LaserScan) -> float:
     return scan.header.stamp.to_s()
 
 
+@dataclass(slots=True)
+class _Freshness:
+    """Per-merge bookkeeping of :meth:`ScanMerger._check_freshness` (``mounts`` order)."""
+
+    scans: dict[str, LaserScan] = field(default_factory=dict)  # fresh scans by frame id
+    used: list[str] = field(default_factory=list)
+    bad: list[str] = field(default_factory=list)  # stale or missing
+    details: list[KeyValue] = field(default_factory=list)  # one diagnostic value per lidar
+
+
 class ScanMerger:
     """Vectorized merger with per-lidar beam geometry cached between calls.
 
@@ -347,6 +357,40 @@ class ScanMerger:
             The :class:`MergedScan`.
         """
         p = self.params
+        chosen, unknown = self._newest_known(scans)
+        fresh = self._check_freshness(chosen, now_s)
+        deskew = p.deskew and motion is not None
+        self._load_ranges(fresh.scans, now_s=now_s, deskew=deskew)
+        x, y, z = self._points_in_virtual(motion if deskew else None)
+        pts = np.empty((x.shape[0], 3), dtype=np.float32)
+        pts[:, 0] = x
+        pts[:, 1] = y
+        pts[:, 2] = z
+
+        header = Header(stamp=Time.from_ns(round(now_s * 1e9)), frame_id=p.frame_id)
+        diag = _diagnostics(
+            used=fresh.used,
+            bad=fresh.bad,
+            unknown=unknown,
+            details=fresh.details,
+            n_lidars=len(self._names),
+            n_points=pts.shape[0],
+        )
+        return MergedScan(
+            cloud=xyz_cloud(header, pts),
+            scan=self._virtual_scan(header, x, y, z),
+            used=tuple(fresh.used),
+            stale_or_missing=tuple(fresh.bad),
+            diagnostics=diag,
+        )
+
+    def _newest_known(self, scans: Sequence[LaserScan | None]) -> tuple[dict[str, LaserScan], list[str]]:
+        """Step 1: the newest scan per mounted frame id, and the unknown frame ids seen.
+
+        ``None`` entries are skipped; of duplicates the larger ``header.stamp``
+        (ns) wins, the first one on a tie. Unknown frame ids are returned in
+        input order (with repeats).
+        """
         chosen: dict[str, LaserScan] = {}
         unknown: list[str] = []
         for scan in scans:
@@ -359,35 +403,51 @@ class ScanMerger:
             prev = chosen.get(fid)
             if prev is None or scan.header.stamp.to_ns() > prev.header.stamp.to_ns():
                 chosen[fid] = scan
-        used: list[str] = []
-        bad: list[str] = []
-        details: list[KeyValue] = []
-        fresh: dict[str, LaserScan] = {}
+        return chosen, unknown
+
+    def _check_freshness(self, chosen: Mapping[str, LaserScan], now_s: float) -> _Freshness:
+        """Step 2: sort the mounted lidars (``mounts`` order) into fresh and stale/missing.
+
+        A scan is fresh when ``|now_s - stamp_s| <= max_scan_age_s`` (s). The
+        beam tables are rebuilt when a fresh scan's geometry
+        (:func:`_geom_key`) differs from the cached one.
+
+        Raises:
+            ValueError: a fresh scan's ``ranges`` is not 1-D.
+        """
+        out = _Freshness()
         rebuild = False
         for name in self._names:
-            scan_or_none = chosen.get(name)
-            if scan_or_none is None:
-                bad.append(name)
-                details.append(KeyValue(name, "missing"))
+            scan = chosen.get(name)
+            if scan is None:
+                out.bad.append(name)
+                out.details.append(KeyValue(name, "missing"))
                 continue
-            age = now_s - _stamp_s(scan_or_none)
-            if abs(age) > p.max_scan_age_s:
-                bad.append(name)
-                details.append(KeyValue(name, f"stale: age {age:.3f} s"))
+            age = now_s - _stamp_s(scan)
+            if abs(age) > self.params.max_scan_age_s:
+                out.bad.append(name)
+                out.details.append(KeyValue(name, f"stale: age {age:.3f} s"))
                 continue
-            if scan_or_none.ranges.ndim != 1:
+            if scan.ranges.ndim != 1:
                 raise ValueError(f"scan {name}: ranges must be 1-D")
-            key = _geom_key(scan_or_none)
+            key = _geom_key(scan)
             if self._keys.get(name) != key:
                 self._keys[name] = key
                 rebuild = True
-            fresh[name] = scan_or_none
-            used.append(name)
-            details.append(KeyValue(name, f"ok: age {age:.3f} s"))
+            out.scans[name] = scan
+            out.used.append(name)
+            out.details.append(KeyValue(name, f"ok: age {age:.3f} s"))
         if rebuild:
             self._build()
+        return out
 
-        deskew = p.deskew and motion is not None
+    def _load_ranges(self, fresh: Mapping[str, LaserScan], *, now_s: float, deskew: bool) -> None:
+        """Step 3: copy the fresh ranges (m) into the beam buffer ``_buf`` ``(B,)``.
+
+        Beams of lidars without a fresh scan become NaN (never valid). With
+        ``deskew``, ``_dt`` ``(B,)`` receives each beam's measurement time
+        relative to ``now_s`` (s): ``stamp + i * time_increment - now_s``.
+        """
         buf = self._buf
         for name in self._names:
             a, b = self._slices[name]
@@ -402,38 +462,45 @@ class ScanMerger:
                 np.multiply(self._beam_i[a:b], float(s.time_increment), out=self._dt[a:b])
                 self._dt[a:b] += _stamp_s(s) - now_s
 
+    def _points_in_virtual(self, motion: tuple[float, float, float] | None) -> tuple[F64, F64, F64]:
+        """Step 4: the valid returns of ``_buf`` as ``(x, y, z)``, each ``(n,)`` float64,
+        in the virtual sensor frame (m).
+
+        A beam is valid inside its ``[lo, hi]`` range limits (angle window and
+        convex footprint already folded in) and, on the general path, outside
+        its footprint interval. Points are formed in ``base_footprint`` when
+        they must be deskewed (``motion`` ``(vx_mps, vy_mps, wz_radps)`` given)
+        or tested against a non-convex footprint, then moved to the virtual
+        frame; otherwise directly in the virtual frame.
+        """
+        buf = self._buf
+        valid = (buf >= self._lo) & (buf <= self._hi)
         if self._general:
-            valid = (buf >= self._lo) & (buf <= self._hi)
             valid &= (buf < self._t_in) | (buf > self._t_out)
-        else:
-            valid = (buf >= self._lo) & (buf <= self._hi)
         r0 = np.where(valid, buf, 0.0)
         self_filter_points = self._polygon is not None and not self._convex
-        base_frame = deskew or self_filter_points
+        base_frame = motion is not None or self_filter_points
         o, d = (self._o_b3, self._d_b3) if base_frame else (self._o_v3, self._d_v3)
         x = (o[0] + r0 * d[0])[valid]
         y = (o[1] + r0 * d[1])[valid]
         z = (o[2] + r0 * d[2])[valid]
-        if base_frame:
-            dt = self._dt[valid]
-            if self_filter_points:
-                assert self._polygon is not None
-                keep = ~points_in_grown_polygon(x, y, self._polygon, p.footprint_padding_m)
-                x, y, z, dt = x[keep], y[keep], z[keep], dt[keep]
-            if deskew:
-                assert motion is not None
-                x, y = _deskew(x, y, dt, motion)
-            if not self._virtual_identity:
-                (cv, sv), (vx, vy) = self._virtual_cs, self._virtual_origin[:2]
-                x, y = cv * (x - vx) + sv * (y - vy), cv * (y - vy) - sv * (x - vx)
-        pts = np.empty((x.shape[0], 3), dtype=np.float32)
-        pts[:, 0] = x
-        pts[:, 1] = y
-        pts[:, 2] = z
+        if not base_frame:
+            return x, y, z
+        dt = self._dt[valid]
+        if self._polygon is not None and self_filter_points:
+            keep = ~points_in_grown_polygon(x, y, self._polygon, self.params.footprint_padding_m)
+            x, y, z, dt = x[keep], y[keep], z[keep], dt[keep]
+        if motion is not None:
+            x, y = _deskew(x, y, dt, motion)
+        if not self._virtual_identity:
+            (cv, sv), (vx, vy) = self._virtual_cs, self._virtual_origin[:2]
+            x, y = cv * (x - vx) + sv * (y - vy), cv * (y - vy) - sv * (x - vx)
+        return x, y, z
 
-        header = Header(stamp=Time.from_ns(round(now_s * 1e9)), frame_id=p.frame_id)
-        ranges = self._bin(x, y, z)
-        scan_out = LaserScan(
+    def _virtual_scan(self, header: Header, x: F64, y: F64, z: F64) -> LaserScan:
+        """Step 5: the virtual ``LaserScan`` of points ``(n,)`` (m, virtual frame)."""
+        p = self.params
+        return LaserScan(
             header=header,
             angle_min=p.angle_min_rad,
             angle_max=self._scan_angle_max,
@@ -442,22 +509,7 @@ class ScanMerger:
             scan_time=0.0,
             range_min=p.range_min_m,
             range_max=p.range_max_m,
-            ranges=ranges,
-        )
-        diag = _diagnostics(
-            used=used,
-            bad=bad,
-            unknown=unknown,
-            details=details,
-            n_lidars=len(self._names),
-            n_points=pts.shape[0],
-        )
-        return MergedScan(
-            cloud=xyz_cloud(header, pts),
-            scan=scan_out,
-            used=tuple(used),
-            stale_or_missing=tuple(bad),
-            diagnostics=diag,
+            ranges=self._bin(x, y, z),
         )
 
     def _bin(self, x: F64, y: F64, z: F64) -> NDArray[np.float32]:
