@@ -18,8 +18,8 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Sequence
-from dataclasses import replace
+from collections.abc import Callable, Mapping, Sequence, Set
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -262,11 +262,7 @@ def localize_carmen(
     node_params = params if params is not None else load_localization_params(params_file)[_NODE[localizer]]
     loc: Localizer = LOCALIZERS[localizer](grid, node_params, np.random.default_rng(seed))
     ref = reference if isinstance(reference, CarmenLog) or reference is None else read_carmen(reference)
-    pairs: dict[int, int] = {}  # raw index -> reference index
-    if ref is not None:
-        for ri, k in enumerate(match_scans(raw.lasers, ref.lasers)):
-            if k >= 0:
-                pairs[k] = ri
+    pairs = _pair_with_reference(raw, ref)
     excluded = {k for k, ri in pairs.items() if ri in set(exclude_reference)}
     first = min(pairs) if pairs else 0
     odom = (
@@ -279,31 +275,107 @@ def localize_carmen(
     if initial_pose is not None:
         cov = np.diag([initial_std[0] ** 2, initial_std[0] ** 2, initial_std[1] ** 2])
         loc.set_initial_pose(initial_pose, cov)
-    errs_xy: list[float] = []
-    errs_yaw: list[float] = []
-    update_ms: list[float] = []
-    traj: list[list[float]] = []
-    used = 0
+    run = _replay(
+        loc,
+        raw,
+        odom,
+        ref,
+        pairs,
+        first=first,
+        skip=excluded,
+        held_out_only=measurements == "held_out",
+        progress=progress,
+    )
+    return _document(
+        raw,
+        ref,
+        run,
+        localizer=localizer,
+        seed=seed,
+        measurements=measurements,
+        odom_time_offset_s=odom_time_offset_s,
+        scans_excluded=len(excluded),
+    )
+
+
+def _pair_with_reference(raw: CarmenLog, ref: CarmenLog | None) -> dict[int, int]:
+    """Raw laser index -> reference laser index of the scans with identical ranges
+    (:func:`match_scans`); empty without a reference."""
+    pairs: dict[int, int] = {}
+    if ref is not None:
+        for ri, k in enumerate(match_scans(raw.lasers, ref.lasers)):
+            if k >= 0:
+                pairs[k] = ri
+    return pairs
+
+
+@dataclass(slots=True)
+class _Replay:
+    """What :func:`_replay` measured, in processing order."""
+
+    used: int = 0  # scans given to the localizer
+    update_ms: list[float] = field(default_factory=list)  # wall time of updates that ran
+    trajectory: list[list[float]] = field(default_factory=list)  # [stamp_s, x_m, y_m, yaw_rad] in map
+    errs_xy: list[float] = field(default_factory=list)  # position error (m) at paired scans
+    errs_yaw: list[float] = field(default_factory=list)  # yaw error (deg) at paired scans
+
+
+def _replay(
+    loc: Localizer,
+    raw: CarmenLog,
+    odom: Sequence[SE2],
+    ref: CarmenLog | None,
+    pairs: Mapping[int, int],
+    *,
+    first: int,
+    skip: Set[int],
+    held_out_only: bool,
+    progress: Callable[[str], None] | None,
+) -> _Replay:
+    """Feed the raw scans from index ``first`` on to ``loc`` with their odometry.
+
+    ``odom[k]`` is the base pose in ``odom`` for raw scan ``k``; scans in ``skip``
+    and, with ``held_out_only``, scans without a reference pair (``pairs``: raw ->
+    reference index) are left out. After every scan the base pose in ``map``
+    (``map_to_odom * odom``) is recorded and, at paired scans, compared with the
+    reference base pose (reference laser pose times the inverse laser mount).
+    """
+    run = _Replay()
     for k in range(first, len(raw.lasers)):
         rec = raw.lasers[k]
-        if k in excluded:
+        if k in skip:
             continue
-        if measurements == "held_out" and k not in pairs:
+        if held_out_only and k not in pairs:
             continue
         obs = Observation(rec.stamp_s, (rec.beams(),))
         t0 = time.perf_counter()
         est = loc.update(obs, odom[k])
         if est is not None:
-            update_ms.append((time.perf_counter() - t0) * 1e3)
-        used += 1
+            run.update_ms.append((time.perf_counter() - t0) * 1e3)
+        run.used += 1
         pose = loc.map_to_odom * odom[k]
-        traj.append([rec.stamp_s, *_pose_list(pose)])
+        run.trajectory.append([rec.stamp_s, *_pose_list(pose)])
         if ref is not None and k in pairs:
             truth = ref.lasers[pairs[k]].laser_pose * rec.laser_in_base.inverse()
-            errs_xy.append(math.hypot(pose.x - truth.x, pose.y - truth.y))
-            errs_yaw.append(math.degrees(wrap_angle(pose.yaw - truth.yaw)))
-        if progress is not None and used % 200 == 0:
-            progress(f"{used} scans, {len(errs_xy)} evaluated")
+            run.errs_xy.append(math.hypot(pose.x - truth.x, pose.y - truth.y))
+            run.errs_yaw.append(math.degrees(wrap_angle(pose.yaw - truth.yaw)))
+        if progress is not None and run.used % 200 == 0:
+            progress(f"{run.used} scans, {len(run.errs_xy)} evaluated")
+    return run
+
+
+def _document(
+    raw: CarmenLog,
+    ref: CarmenLog | None,
+    run: _Replay,
+    *,
+    localizer: str,
+    seed: int,
+    measurements: str,
+    odom_time_offset_s: float,
+    scans_excluded: int,
+) -> dict[str, Any]:
+    """The JSON-ready result of :func:`localize_carmen` (error fields only with a reference)."""
     doc: dict[str, Any] = {
         "experiment": "localize_carmen",
         "log": raw.source,
@@ -312,19 +384,19 @@ def localize_carmen(
         "measurements": measurements,
         "odom_time_offset_s": odom_time_offset_s,
         "scans_total": len(raw.lasers),
-        "scans_used": used,
-        "scans_excluded": len(excluded),
-        "update_ms": distribution(update_ms),
-        "trajectory": traj,
+        "scans_used": run.used,
+        "scans_excluded": scans_excluded,
+        "update_ms": distribution(run.update_ms),
+        "trajectory": run.trajectory,
     }
     if ref is not None:
         doc["reference"] = ref.source
-        doc["evaluated"] = len(errs_xy)
-        doc["pos_err_m"] = distribution(errs_xy)
-        doc["yaw_err_deg"] = distribution(errs_yaw)
-        doc["errors_m"] = errs_xy
-        doc["errors_yaw_deg"] = errs_yaw
-    doc["update_times_ms"] = update_ms
+        doc["evaluated"] = len(run.errs_xy)
+        doc["pos_err_m"] = distribution(run.errs_xy)
+        doc["yaw_err_deg"] = distribution(run.errs_yaw)
+        doc["errors_m"] = run.errs_xy
+        doc["errors_yaw_deg"] = run.errs_yaw
+    doc["update_times_ms"] = run.update_ms
     return doc
 
 

@@ -77,6 +77,7 @@ Where this differs from neo_localization2, on purpose:
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -355,6 +356,14 @@ def scan_normals(
     return out
 
 
+class _Match(NamedTuple):
+    """Per-point geometry of the best match (:func:`constraint_analysis`), ``map`` frame."""
+
+    q: F64  # (P, 2) scan points (m)
+    normals: F64  # (P, 2) unit surface normals
+    sdf: F64  # (P,) signed distances to the surface (m)
+
+
 class ScanMatcher:
     """neo_localization2-style localizer (see the module docstring).
 
@@ -578,7 +587,12 @@ class ScanMatcher:
         return out
 
     def update(self, observation: Observation, odom_pose: SE2) -> PoseEstimate | None:
-        """Run one neo localization update if ``loc_update_time`` has passed since the last one."""
+        """Run one neo localization update if ``loc_update_time`` has passed since the last one.
+
+        ``odom_pose`` is the base pose in ``odom`` at ``observation.stamp_s``.
+        Returns ``None`` when no update is due or the scan has fewer than
+        ``min_points`` points.
+        """
         if not self._initialized:
             raise LocalizationError("scan_matcher: no initial pose (call set_initial_pose)")
         p = self.params
@@ -600,19 +614,12 @@ class ScanMatcher:
         dist_moved = math.hypot(inc.x, inc.y)
         rad_rotated = abs(inc.yaw)
 
-        pred = self._map_to_odom * odom_pose
-        pred_a = pred.as_array()
-        seeds = np.empty((p.sample_rate + 1, 3))
-        seeds[0] = pred_a
-        if p.sample_rate:
-            e = self.rng.standard_normal((p.sample_rate, 3))
-            seeds[1:, :2] = pred_a[:2] + e[:, :2] * self.sample_std_xy
-            seeds[1:, 2] = pred_a[2] + e[:, 2] * self.sample_std_yaw
+        pred_a = (self._map_to_odom * odom_pose).as_array()
         sols, scores = _solve(
             self.field,
             pts,
             wpt,
-            seeds,
+            self._seeds(pred_a),
             iterations=p.solver_iterations,
             gain=p.solver_gain,
             damping=p.solver_damping,
@@ -621,47 +628,115 @@ class ScanMatcher:
         best_score = float(scores[best])
         best_pose = sols[best]
         grad_uv, evecs, grad_yaw, q, nrm, sdf_best = constraint_analysis(self.field, pts, wpt, best_pose)
+        mode = self._constraint_mode(best_score, grad_uv, grad_yaw)
 
-        if best_score > p.min_score and grad_uv[0] > p.constrain_threshold:
-            if grad_uv[1] > p.constrain_threshold:
-                mode = ConstraintMode.TWO_D
-            elif grad_yaw > p.constrain_threshold_yaw:
-                mode = ConstraintMode.ONE_D_YAW
-            else:
-                mode = ConstraintMode.ONE_D
-        else:
-            mode = ConstraintMode.NONE
-
-        u = p.update_gain
         new = pred_a.copy()
         if mode is not ConstraintMode.NONE:
-            delta = best_pose - pred_a
-            delta[2] = wrap_angle(float(delta[2]))
-            if mode is ConstraintMode.TWO_D:
-                basis = np.eye(3)
-            else:
-                e0 = evecs[:, 0]
-                cols = [np.array([e0[0], e0[1], 0.0])]
-                if mode is ConstraintMode.ONE_D_YAW:
-                    cols.append(np.array([0.0, 0.0, 1.0]))
-                basis = np.column_stack(cols)
-            proj = basis @ basis.T
-            # the match error is correlated with the previous one by rho (patches still in
-            # view); a low pass of gain u passes an AR(1) error of correlation rho with the
-            # steady-state weight (1 + (1-u) rho) / (1 - (1-u) rho) times the white one
-            rho = math.exp(-dist_moved / p.decorrelation_length_m)
-            f = (1.0 + (1.0 - u) * rho) / max(1.0 - (1.0 - u) * rho, 1e-9)
-            new = pred_a + u * (proj @ delta)
-            r_u = self._match_covariance(q, nrm, sdf_best, best_pose, basis)
-            k = u * proj
-            ik = np.eye(3) - k
-            self.P = ik @ self.P @ ik.T + f * (k @ basis @ r_u @ basis.T @ k.T)
-            if mode is not ConstraintMode.TWO_D and p.weak_constraints:
-                new = self._weak_update(new, evecs[:, 1], pts_all, u=u, rho=rho)
+            new = self._correct(
+                pred_a,
+                best_pose,
+                mode,
+                evecs,
+                match=_Match(q=q, normals=nrm, sdf=sdf_best),
+                cloud=pts_all,
+                dist_moved=dist_moved,
+            )
         self.P = 0.5 * (self.P + self.P.T)
         new_pose = SE2(float(new[0]), float(new[1]), wrap_angle(float(new[2])))
         self._map_to_odom = new_pose * odom_pose.inverse()
+        self._adapt_spread(mode, dist_moved=dist_moved, rad_rotated=rad_rotated)
 
+        self._last_odom = odom_pose
+        self.updates += 1
+        self._last = self._estimate(
+            t,
+            new_pose,
+            odom_pose,
+            mode=mode,
+            score=best_score,
+            grad_uv=grad_uv,
+            grad_yaw=grad_yaw,
+            n_points=n_all,
+            sols=sols,
+        )
+        return self._last
+
+    def _seeds(self, pred: F64) -> F64:
+        """Solver start poses ``(sample_rate + 1, 3)`` ``(x_m, y_m, yaw_rad)`` in ``map``:
+        the prediction ``pred`` ``(3,)`` first, then ``sample_rate`` draws around it with
+        the current spread (``sample_std_xy``, ``sample_std_yaw``) from ``rng``."""
+        p = self.params
+        seeds = np.empty((p.sample_rate + 1, 3))
+        seeds[0] = pred
+        if p.sample_rate:
+            e = self.rng.standard_normal((p.sample_rate, 3))
+            seeds[1:, :2] = pred[:2] + e[:, :2] * self.sample_std_xy
+            seeds[1:, 2] = pred[2] + e[:, 2] * self.sample_std_yaw
+        return seeds
+
+    def _constraint_mode(self, score: float, grad_uv: F64, grad_yaw: float) -> ConstraintMode:
+        """neo's constraint decision from the best solution's ``score`` and the second-order
+        map gradients under the points (``grad_uv`` ``(2,)``, strongest first; ``grad_yaw``)."""
+        p = self.params
+        if not (score > p.min_score and grad_uv[0] > p.constrain_threshold):
+            return ConstraintMode.NONE
+        if grad_uv[1] > p.constrain_threshold:
+            return ConstraintMode.TWO_D
+        if grad_yaw > p.constrain_threshold_yaw:
+            return ConstraintMode.ONE_D_YAW
+        return ConstraintMode.ONE_D
+
+    def _correct(
+        self,
+        pred: F64,
+        best: F64,
+        mode: ConstraintMode,
+        evecs: F64,
+        *,
+        match: _Match,
+        cloud: F64,
+        dist_moved: float,
+    ) -> F64:
+        """Low-pass correction of the predicted map pose ``pred`` ``(3,)`` towards the match
+        ``best`` ``(3,)`` in the directions ``mode`` constrains; updates ``P``.
+
+        ``evecs`` ``(2, 2)``: the position eigen-directions (columns, strongest first) of
+        the constraint analysis; ``match``: its surface points, normals and signed
+        distances at ``best``; ``cloud`` ``(N, 2)``: all scan points (base, m) for the
+        optional weak-direction update; ``dist_moved`` (m) since the last update.
+        Returns the corrected pose ``(3,)`` (yaw not wrapped). ``mode`` is not ``NONE``.
+        """
+        p = self.params
+        u = p.update_gain
+        delta = best - pred
+        delta[2] = wrap_angle(float(delta[2]))
+        if mode is ConstraintMode.TWO_D:
+            basis = np.eye(3)
+        else:
+            e0 = evecs[:, 0]
+            cols = [np.array([e0[0], e0[1], 0.0])]
+            if mode is ConstraintMode.ONE_D_YAW:
+                cols.append(np.array([0.0, 0.0, 1.0]))
+            basis = np.column_stack(cols)
+        proj = basis @ basis.T
+        # the match error is correlated with the previous one by rho (patches still in
+        # view); a low pass of gain u passes an AR(1) error of correlation rho with the
+        # steady-state weight (1 + (1-u) rho) / (1 - (1-u) rho) times the white one
+        rho = math.exp(-dist_moved / p.decorrelation_length_m)
+        f = (1.0 + (1.0 - u) * rho) / max(1.0 - (1.0 - u) * rho, 1e-9)
+        new: F64 = pred + u * (proj @ delta)
+        r_u = self._match_covariance(match.q, match.normals, match.sdf, best, basis)
+        k = u * proj
+        ik = np.eye(3) - k
+        self.P = ik @ self.P @ ik.T + f * (k @ basis @ r_u @ basis.T @ k.T)
+        if mode is not ConstraintMode.TWO_D and p.weak_constraints:
+            new = self._weak_update(new, evecs[:, 1], cloud, u=u, rho=rho)
+        return new
+
+    def _adapt_spread(self, mode: ConstraintMode, *, dist_moved: float, rad_rotated: float) -> None:
+        """neo's seed spread: shrink by ``confidence_gain`` in constrained directions, grow
+        with the motion (m, rad) since the last update otherwise, clip to the min/max."""
+        p = self.params
         if mode is ConstraintMode.TWO_D:
             self.sample_std_xy *= 1.0 - p.confidence_gain
         else:
@@ -673,22 +748,37 @@ class ScanMatcher:
         self.sample_std_xy = min(max(self.sample_std_xy, p.min_sample_std_xy), p.max_sample_std_xy)
         self.sample_std_yaw = min(max(self.sample_std_yaw, p.min_sample_std_yaw), p.max_sample_std_yaw)
 
-        self._last_odom = odom_pose
-        self.updates += 1
+    def _estimate(
+        self,
+        stamp_s: float,
+        pose: SE2,
+        odom_pose: SE2,
+        *,
+        mode: ConstraintMode,
+        score: float,
+        grad_uv: F64,
+        grad_yaw: float,
+        n_points: int,
+        sols: F64,
+    ) -> PoseEstimate:
+        """The published estimate: ``pose`` (base in ``map``) with ``P``, the current
+        ``map -> odom``, ``odom_pose`` (base in ``odom``) and diagnostics in ``info``
+        (match ``score``, constraint gradients, scan point count, seed spread and the
+        variance of the seed solutions ``sols`` ``(S, 3)``)."""
         spread = np.cov(sols.T) if sols.shape[0] > 1 else np.zeros((3, 3))
-        est = PoseEstimate(
-            stamp_s=t,
-            pose=new_pose,
+        return PoseEstimate(
+            stamp_s=stamp_s,
+            pose=pose,
             covariance=self.P.copy(),
             map_to_odom=self._map_to_odom,
             odom_pose=odom_pose,
             mode=mode,
             info={
-                "score": best_score,
+                "score": score,
                 "grad_u": float(grad_uv[0]),
                 "grad_v": float(grad_uv[1]),
                 "grad_yaw": grad_yaw,
-                "points": float(n_all),
+                "points": float(n_points),
                 "sample_std_xy": self.sample_std_xy,
                 "sample_std_yaw": self.sample_std_yaw,
                 "seed_var_x": float(spread[0, 0]),
@@ -696,5 +786,3 @@ class ScanMatcher:
                 "seed_var_yaw": float(spread[2, 2]),
             },
         )
-        self._last = est
-        return est
