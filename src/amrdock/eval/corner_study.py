@@ -33,9 +33,7 @@ from amrdock.geometry.se3 import SE3
 from amrdock.messages import Image
 from amrdock.perception.camera import PinholeCamera
 from amrdock.perception.detector import (
-    CornerRefinement,
     MarkerDetector,
-    OpenCVDetector,
     make_detector,
     to_gray,
 )
@@ -65,26 +63,6 @@ DEFAULT_METHODS: tuple[str, ...] = (
     "apriltag3",
     "opencv_edge",
 )
-
-
-def subpix_window_methods(
-    windows: Sequence[float] = (0.3, 0.5, 0.8, 1.2),
-) -> dict[str, Callable[[str], MarkerDetector]]:
-    """``CORNER_REFINE_SUBPIX`` with each relative window (fraction of a cell), for tuning."""
-
-    def factory(rel: float) -> Callable[[str], MarkerDetector]:
-        def make(dictionary: str) -> MarkerDetector:
-            return OpenCVDetector(
-                dictionary,
-                CornerRefinement.SUBPIX,
-                name=f"subpix_{rel:g}",
-                subpix_rel_win=rel,
-                subpix_max_win_px=int(max(10, round(30 * rel))),
-            )
-
-        return make
-
-    return {f"subpix_{w:g}": factory(w) for w in windows}
 
 
 @dataclass(frozen=True, slots=True)

@@ -1,8 +1,8 @@
 """Image in, marker poses and dock pose out: amrdock's pipeline and the ros2_aruco baseline.
 
 Both implement :class:`DockPerception` (``process(image, now_s=, base_in_fixed=)``)
-so benchmarks and nodes can swap them; :mod:`amrdock.perception.messages`
-turns a :class:`FrameResult` into the ROS 2 messages.
+so benchmarks and nodes can swap them; :class:`~amrdock.perception.node.DockPerceptionNode`
+(:mod:`amrdock.perception.node`) turns a :class:`FrameResult` into the ROS 2 messages.
 
 * :class:`MarkerDockPipeline` (``amrdock``): ROI-tracked detection with the
   configured detector (default ``opencv_edge``), joint planar fit of all the

@@ -2,6 +2,9 @@
 
 Deliberately simple and slow: one beam at a time, no numpy arithmetic. Used as
 the oracle in tests and as the ``oracle_loop`` row of the merge benchmark.
+It stays in ``src`` (not ``tests/``, where oracles usually live) because
+:mod:`amrdock.eval.bench_merge` runs it to report its timing
+and ``max_err_vs_oracle_m``, and the installed benchmark cannot import ``tests``.
 Semantics are those documented in :mod:`amrdock.scan.merge`.
 """
 
