@@ -14,11 +14,11 @@ from amrdock.perception import (
     DockPerceptionNode,
     MarkerDockPipeline,
     PinholeCamera,
+    PipelineParams,
     Ros2ArucoBaseline,
     dock_database_from_scenario,
 )
 from amrdock.perception.pose import marker_yaw_in_camera
-from amrdock.perception.tracking import TrackResult
 
 from .conftest import marker_in_camera
 
@@ -91,4 +91,24 @@ def test_pipeline_and_baseline_on_the_thesis_marker(
         assert abs(marker_yaw_in_camera(a.marker_poses[7]) - marker_yaw_in_camera(true_m)) < math.radians(1.0)
     assert max(ours_err) < 0.02
     assert np.mean(base_err) > 3 * np.mean(ours_err)  # the thesis's pipeline, measured
-    assert isinstance(TrackResult((), None, True), TrackResult)
+
+
+def test_pipeline_searches_the_roi_after_a_detection_and_the_full_frame_otherwise(
+    room_single: Scenario, single_frames: list[CornerFrame], camera: PinholeCamera, robot: RobotDescription
+) -> None:
+    _, dtype = dock_database_from_scenario(room_single).dock("dock_1")
+    mount = robot.camera.optical_in_base
+    fr = single_frames[1]
+    ours = MarkerDockPipeline(dtype, camera, mount)
+    first = ours.process(fr.gray, now_s=0.0, base_in_fixed=fr.base_in_map)
+    tracked = ours.process(fr.gray, now_s=1 / 15, base_in_fixed=fr.base_in_map)
+    assert first.full_frame and set(first.marker_poses) == {7}
+    assert not tracked.full_frame and set(tracked.marker_poses) == {7}
+    blank = ours.process(np.zeros_like(fr.gray), now_s=2 / 15, base_in_fixed=fr.base_in_map)
+    assert blank.full_frame and blank.detections == ()  # the ROI found nothing: full frame
+    ours.reset()
+    assert ours.process(fr.gray, now_s=3 / 15, base_in_fixed=fr.base_in_map).full_frame
+    untracked = MarkerDockPipeline(dtype, camera, mount, PipelineParams(tracking=False))
+    for k in range(2):
+        res = untracked.process(fr.gray, now_s=k / 15, base_in_fixed=fr.base_in_map)
+        assert res.full_frame and set(res.marker_poses) == {7}
