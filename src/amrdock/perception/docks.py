@@ -30,15 +30,14 @@ roll, pitch, yaw, radians). Every error names the file and the dotted key.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import yaml
 
 from amrdock.config._validate import from_mapping, read_yaml, rule
-from amrdock.config.scenario import Scenario
 from amrdock.errors import ConfigError
 from amrdock.geometry.se2 import SE2
 from amrdock.geometry.se3 import SE3, matrix_to_rpy
@@ -50,6 +49,7 @@ __all__ = [
     "DockInstance",
     "DockMarker",
     "DockTypeEntry",
+    "ScenarioDocks",
     "dock_database_from_scenario",
     "dock_database_yaml",
     "load_dock_database",
@@ -237,7 +237,62 @@ def load_dock_database(path: str | Path) -> DockDatabase:
     return parse_dock_database(read_yaml(path), file=str(path))
 
 
-def dock_database_from_scenario(sc: Scenario) -> DockDatabase:
+class _MarkerSource(Protocol):
+    """A marker of a dock type (``amrdock.config.scenario.MarkerSpec``)."""
+
+    @property
+    def id(self) -> int: ...
+    @property
+    def dictionary(self) -> str: ...
+    @property
+    def size_m(self) -> float: ...
+    @property
+    def in_dock(self) -> SE3:
+        """Marker pose in the dock frame."""
+        ...
+
+
+class _DockTypeSource(Protocol):
+    """A dock type (``amrdock.config.scenario.DockType``)."""
+
+    @property
+    def markers(self) -> Sequence[_MarkerSource]: ...
+    @property
+    def contact(self) -> SE2:
+        """``dock_contact`` in the dock frame."""
+        ...
+
+    @property
+    def staging_offset_m(self) -> float: ...
+
+
+class _DockSource(Protocol):
+    """A dock instance (``amrdock.config.scenario.Dock``)."""
+
+    @property
+    def id(self) -> str: ...
+    @property
+    def type(self) -> str: ...
+    @property
+    def pose_se2(self) -> SE2:
+        """Dock frame pose in ``map``."""
+        ...
+
+
+class ScenarioDocks(Protocol):
+    """What :func:`dock_database_from_scenario` reads of a scenario.
+
+    Structural, so that perception (a core layer) does not import
+    ``amrdock.config.scenario``; :class:`~amrdock.config.scenario.Scenario` satisfies it.
+    """
+
+    @property
+    def dock_types(self) -> Mapping[str, _DockTypeSource]: ...
+    @property
+    def docks(self) -> Sequence[_DockSource]: ...
+
+
+def dock_database_from_scenario(sc: ScenarioDocks) -> DockDatabase:
     """The dock database of a scenario (types and instances; poses in ``map``)."""
     types: dict[str, DockTypeEntry] = {}
     for name, dt in sc.dock_types.items():
