@@ -35,7 +35,7 @@ EXPECTED_TOPICS = {
 
 def _record(room: Scenario, path: Path, seconds: float) -> dict[str, int]:
     session = make_session(room, options=SimOptions(camera=True, start="center"))
-    counts: dict[str, int] = dict.fromkeys(session.bus.latched(), 1)  # replayed into the bag
+    counts = {t: len(m) for t, m in session.bus.latched().items()}  # replayed into the bag
     session.bus.tap(lambda t, m, n: counts.__setitem__(t, counts.get(t, 0) + 1))
     with Recorder(path, session.bus) as rec:
         for _ in range(int(seconds * 10)):

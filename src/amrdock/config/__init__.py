@@ -11,7 +11,14 @@
 
 from __future__ import annotations
 
-from amrdock.config._validate import from_mapping, read_yaml, rule
-from amrdock.config.params import load_ros_params
+from amrdock.config._validate import from_mapping, read_builtin_or_file, read_yaml, rule
+from amrdock.config.params import load_ros_params, ros_params_from_mapping
 
-__all__ = ["from_mapping", "load_ros_params", "read_yaml", "rule"]
+__all__ = [
+    "from_mapping",
+    "load_ros_params",
+    "read_builtin_or_file",
+    "read_yaml",
+    "ros_params_from_mapping",
+    "rule",
+]

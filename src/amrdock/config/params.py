@@ -9,7 +9,7 @@ from typing import Any
 from amrdock.config._validate import from_mapping, read_builtin_or_file, read_yaml
 from amrdock.errors import ConfigError
 
-__all__ = ["load_ros_params"]
+__all__ = ["load_ros_params", "ros_params_from_mapping"]
 
 
 def load_ros_params(
@@ -39,6 +39,13 @@ def load_ros_params(
         raw, file = read_builtin_or_file(path, builtin_folder, "parameter")
     else:
         raw, file = read_yaml(path), str(path)
+    return ros_params_from_mapping(raw, schema, file=file, allow_unknown_nodes=allow_unknown_nodes)
+
+
+def ros_params_from_mapping(
+    raw: object, schema: Mapping[str, type[Any]], *, file: str, allow_unknown_nodes: bool = False
+) -> dict[str, Any]:
+    """:func:`load_ros_params` on an already parsed YAML document (``file`` names it in errors)."""
     if raw is None:
         raw = {}
     if not isinstance(raw, Mapping):

@@ -18,20 +18,18 @@ from pathlib import Path
 import numpy as np
 
 from amrdock.config.scenario import Scenario
+from amrdock.description.robot import RobotDescription
 from amrdock.errors import ConfigError
 from amrdock.eval.overview import save_image, save_overview
+from amrdock.eval.probes import DockProbe, PoseProbe, TruthTrack
+from amrdock.eval.stackrun import publish_initial_pose, start_stack_run
 from amrdock.eval.stats import distribution
-from amrdock.geometry.se2 import SE2, wrap_angle
-from amrdock.localization import default_registry
+from amrdock.geometry.se2 import SE2
 from amrdock.messages import Image, LaserScan
-from amrdock.perception.docks import dock_database_from_scenario
-from amrdock.runtime.nodes import DockPerceptionBusNode, EkfNode, LocalizerNode, ScanMergerNode
 from amrdock.runtime.recorder import Recorder
-from amrdock.scan.merge import MergerParams
 from amrdock.sim.driver import RouteDriver
-from amrdock.sim.mapping import world_map
-from amrdock.sim.session import SimSession, make_session
 from amrdock.sim.simulator import SimOptions
+from amrdock.stack.config import StackConfig, load_stack_config
 
 __all__ = ["DemoResult", "run_route_demo"]
 
@@ -54,12 +52,11 @@ class DemoResult:
     message_counts: dict[str, int]
 
 
-def _scan_points_in_map(session_scans: dict[str, LaserScan], session: SimSession) -> np.ndarray:
-    """Points ``(N, 2)`` in map of the last scan of every lidar, placed at the true pose."""
-    pose = session.sim.true_pose()
+def _scan_points_in_map(scans: dict[str, LaserScan], pose: SE2, robot: RobotDescription) -> np.ndarray:
+    """Points ``(N, 2)`` in map of the last scan of every lidar, placed at ``pose`` (the truth)."""
     pts = []
-    for lidar in session.sim.robot.lidars:
-        scan = session_scans.get(lidar.name)
+    for lidar in robot.lidars:
+        scan = scans.get(lidar.name)
         if scan is None:
             continue
         r = scan.ranges.astype(np.float64)
@@ -71,25 +68,6 @@ def _scan_points_in_map(session_scans: dict[str, LaserScan], session: SimSession
     return np.vstack(pts) if pts else np.zeros((0, 2))
 
 
-class _Scorer:
-    """Samples the stack's pose belief against ground truth (a benchmark probe)."""
-
-    def __init__(self, session: SimSession, ekf: EkfNode, loc: LocalizerNode) -> None:
-        self.name = "demo_scorer"
-        self.session, self.ekf, self.loc = session, ekf, loc
-        self.period_ns = 100_000_000
-        self.errors_cm: list[float] = []
-        self.believed: list[tuple[float, float, float]] = []
-
-    def tick(self, now_ns: int) -> None:
-        if self.loc.localizer.last_estimate is None:
-            return
-        est = self.loc.localizer.map_to_odom * self.ekf.ekf.pose
-        truth = self.session.sim.true_pose()
-        self.errors_cm.append(100.0 * math.hypot(est.x - truth.x, est.y - truth.y))
-        self.believed.append((est.x, est.y, est.yaw))
-
-
 def run_route_demo(
     scenario: Scenario,
     *,
@@ -99,6 +77,7 @@ def run_route_demo(
     seed: int | None = None,
     camera: bool = True,
     max_time_s: float = 120.0,
+    config: StackConfig | None = None,
 ) -> DemoResult:
     """Drive the scenario's ``route`` with the scripted follower while the stack runs;
     write pictures (and a bag)."""
@@ -110,24 +89,23 @@ def run_route_demo(
     first = pts[0]
     heading = math.atan2(pts[1][1] - first[1], pts[1][0] - first[0]) if len(pts) > 1 else 0.0
     start = SE2(first[0], first[1], heading)
-    session = make_session(scenario, seed=seed, options=SimOptions(camera=camera, start_pose=start))
+    config = config or load_stack_config(None)
+    run = start_stack_run(
+        scenario,
+        config,
+        seed=scenario.seed if seed is None else seed,
+        options=SimOptions(camera=camera, start_pose=start),
+    )
+    session, stack = run.session, run.stack
     bus, sched, robot = session.bus, session.scheduler, session.sim.robot
-    # the stack
-    merger = ScanMergerNode(bus, robot, MergerParams(deskew=True), odom_topic="/odom")  # EKF twist
-    ekf = EkfNode(bus, start_s=0.0)
-    grid = world_map(session.sim.world, scenario.world.size)
-    localizer = default_registry().create("scan_matcher", grid, None, np.random.default_rng(session.seed))
-    loc = LocalizerNode(bus, localizer, ekf.ekf)
-    loc.set_initial_pose(start)
+    truth = TruthTrack(bus)
+    publish_initial_pose(bus, stack, start, std_xy_m=0.1, std_yaw_rad=math.radians(3.0))
+    probe = PoseProbe(bus, stack, truth, period_ns=100_000_000, phase_ns=20_000_000)
+    sched.add(probe, period_ns=probe.period_ns, offset_ns=probe.phase_ns)
     dock = scenario.dock()
-    _, dock_type = dock_database_from_scenario(scenario).dock(dock.id)
-    perception = DockPerceptionBusNode(bus, dock_type, robot, ekf.ekf) if camera else None
-    sched.add(ekf, period_ns=ekf.period_ns)
-    sched.add(merger, period_ns=merger.period_ns, offset_ns=merger.period_ns // 2)
-    scorer = _Scorer(session, ekf, loc)
-    sched.add(scorer, period_ns=scorer.period_ns)
-    # the scripted driver (ground truth: stands in for navigation until it lands)
-    driver = RouteDriver(session.sim, bus, pts[1:])
+    dock_probe = DockProbe(bus, stack, dock.id) if camera else None
+    # the scripted driver (ground truth: stands in for navigation until it lands), through the mux
+    driver = RouteDriver(session.sim, bus, pts[1:], topic=stack.topic("/cmd_vel/teleop"))
     sched.add(driver, period_ns=driver.period_ns)
     last_scans: dict[str, LaserScan] = {}
     last_image: list[Image] = []
@@ -151,24 +129,18 @@ def run_route_demo(
     finally:
         session.close()
     wall = time.perf_counter() - t0
-    dock_mm: float | None = None
-    dock_deg: float | None = None
-    est = perception.last if perception is not None else None
-    if est is not None:
-        believed = localizer.map_to_odom * est.contact_in_fixed  # odom -> map with the stack's own belief
-        truth = scenario.contact_in_map(dock.id)
-        dock_mm = 1000.0 * math.hypot(believed.x - truth.x, believed.y - truth.y)
-        dock_deg = abs(math.degrees(wrap_angle(believed.yaw - truth.yaw)))
+    dock_err = dock_probe.error() if dock_probe is not None else None
+    dock_mm, dock_deg = dock_err if dock_err is not None else (None, None)
     tr = np.asarray(driver.trace)
     path_m = float(np.linalg.norm(np.diff(tr[:, :2], axis=0), axis=1).sum()) if len(tr) > 1 else 0.0
     out_dir.mkdir(parents=True, exist_ok=True)
     overview = save_overview(
         out_dir / "overview.png",
         scenario,
-        grid,
+        run.grid,
         trajectory=driver.trace,
-        scan_points=_scan_points_in_map(last_scans, session),
-        believed=scorer.believed,
+        scan_points=_scan_points_in_map(last_scans, truth.latest or start, robot),
+        believed=probe.samples.believed,
         title=f"{scenario.id}: route {route} (scripted on ground truth; stack localizing)",
     )
     cam_png = save_image(out_dir / "camera.png", last_image[0].data) if last_image else None
@@ -180,7 +152,7 @@ def run_route_demo(
         wall_time_s=wall,
         path_m=path_m,
         collisions=session.sim.collisions,
-        localization_err_cm=distribution(scorer.errors_cm),
+        localization_err_cm=distribution(probe.samples.pos_err_cm),
         dock_err_mm=dock_mm,
         dock_err_deg=dock_deg,
         overview_png=overview,

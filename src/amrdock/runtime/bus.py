@@ -30,6 +30,9 @@ class Bus:
     Ground-truth topics (under ``/ground_truth/``) can only be subscribed with
     ``privileged=True`` (benchmarks and the recorder), never by the stack.
     Taps (the recorder) see every message with the current sim time in ns.
+    Latched topics keep the last message of each publisher (ROS transient local
+    with depth 1 per publisher), so ``/tf_static`` from the robot and from a
+    node's virtual frame both reach a late subscriber.
     """
 
     def __init__(self) -> None:
@@ -37,15 +40,15 @@ class Bus:
         self._topics: dict[str, TopicInfo] = {}
         self._subs: dict[str, list[Callback]] = {}
         self._taps: list[Tap] = []
-        self._latched: dict[str, object] = {}
+        self._latched: dict[str, dict[str, object]] = {}  # topic -> publisher -> last message
 
     @property
     def topics(self) -> dict[str, TopicInfo]:
         return dict(self._topics)
 
-    def latched(self) -> dict[str, object]:
-        """The last message of every latched (transient local) topic."""
-        return dict(self._latched)
+    def latched(self) -> dict[str, list[object]]:
+        """The kept messages of every latched (transient local) topic, one per publisher."""
+        return {t: list(by_pub.values()) for t, by_pub in self._latched.items()}
 
     def advertise(self, name: str, msgtype: type, *, latched: bool = False) -> None:
         """Declare a topic; re-advertising with the same type is a no-op."""
@@ -64,22 +67,31 @@ class Bus:
         if name.startswith(GROUND_TRUTH_NS) and not privileged:
             raise AmrdockError(f"topic {name}: ground truth is for benchmarks only, not for the stack")
         self._subs.setdefault(name, []).append(callback)
-        if name in self._latched:
-            callback(self._latched[name])
+        for msg in list(self._latched.get(name, {}).values()):
+            callback(msg)
+
+    def unsubscribe(self, name: str, callback: Callback) -> None:
+        """Stop calling ``callback`` for ``name`` (a removed node)."""
+        subs = self._subs.get(name, [])
+        if callback not in subs:
+            raise AmrdockError(f"topic {name}: no such subscription")
+        subs.remove(callback)
 
     def tap(self, tap: Tap) -> None:
         """See every published message as ``tap(topic, msg, now_ns)``."""
         self._taps.append(tap)
 
-    def publish(self, name: str, msg: object) -> None:
+    def publish(self, name: str, msg: object, *, publisher: str = "") -> None:
+        """Deliver ``msg`` to every tap and subscriber of ``name`` (``publisher`` names the
+        sender, which keys what a latched topic keeps)."""
         info = self._topics.get(name)
         if info is None:
             raise AmrdockError(f"topic {name}: publish before advertise")
         if not isinstance(msg, info.msgtype):
             raise AmrdockError(f"topic {name}: expected {info.msgtype.__name__}, got {type(msg).__name__}")
         if info.latched:
-            self._latched[name] = msg
+            self._latched.setdefault(name, {})[publisher] = msg
         for tap in self._taps:
             tap(name, msg, self.now_ns)
-        for cb in self._subs[name]:
+        for cb in tuple(self._subs[name]):
             cb(msg)

@@ -1,8 +1,11 @@
 """rosbag2 MCAP recording of every bus message (ROS 2 Jazzy types, via ``rosbags``).
 
-Our message dataclasses mirror ROS messages field by field, so conversion is
-generic: the rosbags type store says what each field must be, and missing
-fields (``CameraInfo.roi``) get their ROS defaults. Latched topics
+Our message dataclasses mirror ROS messages field by field and name their ROS
+type (``ROS_TYPE``, :func:`amrdock.messages.ros_type_name`), so conversion is
+generic: :func:`amrdock.messages.to_ros_dict` gives the fields as plain data,
+the rosbags type store says what each field must be, and missing fields
+(``CameraInfo.roi``) get their ROS defaults. Only the rosbags-specific part
+lives here. Latched topics
 (``/tf_static``) are offered as transient local. The bag is finalized when the
 recorder is closed, including on ``KeyboardInterrupt`` through ``with``.
 """
@@ -10,7 +13,7 @@ recorder is closed, including on ``KeyboardInterrupt`` through ``with``.
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -29,27 +32,11 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.errors import WriterError
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-from amrdock import messages as m
 from amrdock.errors import RecordingError
+from amrdock.messages import ros_type_name, to_ros_dict
 from amrdock.runtime.bus import Bus
 
-__all__ = ["ROS_TYPES", "Recorder", "bag_typestore", "to_ros"]
-
-ROS_TYPES: dict[type, str] = {
-    m.LaserScan: "sensor_msgs/msg/LaserScan",
-    m.Image: "sensor_msgs/msg/Image",
-    m.CameraInfo: "sensor_msgs/msg/CameraInfo",
-    m.Imu: "sensor_msgs/msg/Imu",
-    m.PointCloud2: "sensor_msgs/msg/PointCloud2",
-    m.Odometry: "nav_msgs/msg/Odometry",
-    m.TFMessage: "tf2_msgs/msg/TFMessage",
-    m.Twist: "geometry_msgs/msg/Twist",
-    m.PoseStamped: "geometry_msgs/msg/PoseStamped",
-    m.DiagnosticArray: "diagnostic_msgs/msg/DiagnosticArray",
-    m.PoseArray: "geometry_msgs/msg/PoseArray",
-    m.PoseWithCovarianceStamped: "geometry_msgs/msg/PoseWithCovarianceStamped",
-    m.ArucoMarkers: "ros2_aruco_interfaces/msg/ArucoMarkers",
-}
+__all__ = ["Recorder", "bag_typestore", "to_ros"]
 
 # Custom interfaces that are not in the Jazzy store, as their .msg text.
 CUSTOM_MSGS = {
@@ -126,13 +113,14 @@ def _convert(ts: Any, value: Any, desc: tuple[Any, Any]) -> Any:
     return [_convert(ts, v, sub) for v in value]
 
 
-def _message(ts: Any, obj: Any, typename: str) -> Any:
+def _message(ts: Any, values: Mapping[str, Any], typename: str) -> Any:
+    """The rosbags ``typename`` message of ``values`` (:func:`to_ros_dict` data)."""
     cls = ts.types[typename]
     _, fields = ts.fielddefs[typename]
     kwargs = {}
     for fname, fdesc in fields:
-        if hasattr(obj, fname):
-            kwargs[fname] = _convert(ts, getattr(obj, fname), fdesc)
+        if fname in values:
+            kwargs[fname] = _convert(ts, values[fname], fdesc)
         else:
             kwargs[fname] = _default(ts, fdesc)
     return cls(**kwargs)
@@ -140,10 +128,12 @@ def _message(ts: Any, obj: Any, typename: str) -> Any:
 
 def to_ros(msg: object) -> tuple[str, Any]:
     """``(ros_type_name, rosbags message)`` of one of our message dataclasses."""
-    typename = ROS_TYPES.get(type(msg))
-    if typename is None:
-        raise RecordingError(f"no ROS type for {type(msg).__name__}")
-    return typename, _message(bag_typestore(), msg, typename)
+    try:
+        typename = ros_type_name(msg)
+        values = to_ros_dict(msg)
+    except TypeError as exc:
+        raise RecordingError(str(exc)) from exc
+    return typename, _message(bag_typestore(), values, typename)
 
 
 def _qos(latched: bool) -> Qos:
@@ -183,8 +173,9 @@ class Recorder:
         self._bus = bus
         self._closed = False
         # transient local: a late-joining recorder still gets the latched messages
-        for topic, msg in bus.latched().items():
-            self._on_message(topic, msg, bus.now_ns)
+        for topic, msgs in bus.latched().items():
+            for msg in msgs:
+                self._on_message(topic, msg, bus.now_ns)
         bus.tap(self._on_message)
 
     def _on_message(self, topic: str, msg: object, now_ns: int) -> None:

@@ -19,7 +19,7 @@ TURN_IN_PLACE_RAD = 0.25
 
 
 class RouteDriver:
-    """Drives the polyline ``waypoints`` (map, m) leg by leg and publishes ``/cmd_vel``.
+    """Drives the polyline ``waypoints`` (map, m) leg by leg and publishes a Twist on ``topic``.
 
     On each leg the base faces along the leg, holds the line with a lateral
     (omnidirectional) correction, and brakes within its acceleration limit so
@@ -36,8 +36,10 @@ class RouteDriver:
         speed_mps: float = 0.8,
         tolerance_m: float = 0.05,
         rate_hz: float = 20.0,
+        topic: str = "/cmd_vel",
     ) -> None:
         self.name = "route_driver"
+        self.topic = topic  # e.g. a cmd_vel mux's teleop input
         self.sim, self.bus = sim, bus
         start = sim.true_pose()
         pts = np.asarray(waypoints, dtype=np.float64).reshape(-1, 2)
@@ -47,10 +49,10 @@ class RouteDriver:
         self.leg = 0  # driving from waypoints[leg] to waypoints[leg + 1]
         self.done = len(pts) == 0
         self.trace: list[tuple[float, float, float]] = []
-        bus.advertise("/cmd_vel", Twist)
+        bus.advertise(topic, Twist)
 
     def _publish(self, vx: float, vy: float, wz: float) -> None:
-        self.bus.publish("/cmd_vel", Twist(Vector3(vx, vy, 0.0), Vector3(0.0, 0.0, wz)))
+        self.bus.publish(self.topic, Twist(Vector3(vx, vy, 0.0), Vector3(0.0, 0.0, wz)))
 
     def tick(self, now_ns: int) -> None:
         pose = self.sim.true_pose()

@@ -1,0 +1,193 @@
+"""``build_stack``: the one assembly of the robot's software from a :class:`StackConfig`.
+
+The demo, every benchmark, the tests and the ROS 2 adapters build the stack
+here and nowhere else. The result is a plain object graph (nodes + TF buffer);
+a host runs it (:class:`amrdock.runtime.host.BusHost` on the sim-time bus).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from amrdock.description.robot import RobotDescription
+from amrdock.errors import ConfigError
+from amrdock.localization import default_registry
+from amrdock.maps.grid import OccupancyGrid
+from amrdock.perception.docks import DockDatabase, DockTypeEntry
+from amrdock.stack.config import LocalizerKind, StackConfig
+from amrdock.stack.node import Node
+from amrdock.stack.nodes.ekf import EkfNode
+from amrdock.stack.nodes.localizer import LocalizerNode
+from amrdock.stack.nodes.merger import ScanMergerNode
+from amrdock.stack.nodes.mux import CmdVelMux
+from amrdock.stack.nodes.perception import DockPerceptionStackNode
+from amrdock.stack.tf import TfBuffer
+
+__all__ = ["SENSOR_TOPICS", "Stack", "build_stack"]
+
+# topics that come from the robot (drivers), never namespaced with the stack
+SENSOR_TOPICS = frozenset({"/wheel/odom", "/imu/data", "/camera/image_raw", "/camera/camera_info"})
+ROBOT_STATIC_TF = "/tf_static"  # the robot's mounts (robot_state_publisher)
+
+
+@dataclass
+class Stack:
+    """The robot's software: its nodes in start order and the TF buffer they share.
+
+    ``namespace`` prefixes every stack topic except the sensors' (ROS remapping),
+    so several stacks can run side by side on one robot's data.
+    """
+
+    config: StackConfig
+    tf: TfBuffer
+    nodes: dict[str, Node]
+    namespace: str = ""
+    sensor_topics: frozenset[str] = field(default_factory=frozenset)
+
+    def topic(self, name: str) -> str:
+        """The bus name of the stack topic ``name`` (e.g. ``/cloud`` -> ``/A/cloud``)."""
+        if not self.namespace or name in self.sensor_topics:
+            return name
+        return self.namespace + name
+
+    @property
+    def remap(self) -> Callable[[str], str]:
+        return self.topic
+
+    def tf_sources(self) -> Iterator[tuple[str, bool]]:
+        """``(topic, static)`` the TF buffer is fed from."""
+        seen: set[str] = set()
+        for t, static in (
+            (ROBOT_STATIC_TF, True),
+            (self.topic("/tf_static"), True),
+            (self.topic("/tf"), False),
+        ):
+            if t not in seen:
+                seen.add(t)
+                yield t, static
+
+    def graph(self) -> tuple[tuple[str, str, tuple[str, ...], tuple[str, ...]], ...]:
+        """``(name, class, input topics, output topics)`` per node: the object graph's shape."""
+        return tuple(
+            (
+                n.spec.name,
+                type(n).__qualname__,
+                tuple(self.topic(p.topic) for p in n.spec.inputs),
+                tuple(self.topic(p.topic) for p in n.spec.outputs),
+            )
+            for n in self.nodes.values()
+        )
+
+    # typed access to the nodes a probe or a test looks at
+    @property
+    def ekf(self) -> EkfNode:
+        node = self.nodes["ekf_filter_node"]
+        assert isinstance(node, EkfNode)
+        return node
+
+    @property
+    def merger(self) -> ScanMergerNode:
+        node = self.nodes["scan_merger"]
+        assert isinstance(node, ScanMergerNode)
+        return node
+
+    @property
+    def localizer(self) -> LocalizerNode:
+        node = self.nodes["localizer"]
+        assert isinstance(node, LocalizerNode)
+        return node
+
+    @property
+    def perception(self) -> DockPerceptionStackNode | None:
+        node = self.nodes.get("dock_perception")
+        assert node is None or isinstance(node, DockPerceptionStackNode)
+        return node
+
+    @property
+    def mux(self) -> CmdVelMux:
+        node = self.nodes["cmd_vel_mux"]
+        assert isinstance(node, CmdVelMux)
+        return node
+
+
+def build_stack(
+    config: StackConfig,
+    *,
+    robot: RobotDescription,
+    grid: OccupancyGrid,
+    rng: np.random.Generator,
+    docks: DockDatabase | None = None,
+    namespace: str = "",
+    start_s: float = 0.0,
+) -> Stack:
+    """Build the stack for ``robot`` on the map ``grid`` (``map`` frame).
+
+    Args:
+        config: the parameters (:func:`~amrdock.stack.config.load_stack_config`).
+        robot: the robot description (lidar names and mounts, footprint).
+        grid: the occupancy grid the localizer matches against.
+        rng: the localizer's randomness (particle filters).
+        docks: the dock database (needed when ``config.stack.perception``).
+        namespace: prefix of the stack's topics (``""`` or ``/name``).
+        start_s: the clock at start (the EKF's initial time).
+    """
+    if namespace and (not namespace.startswith("/") or namespace.endswith("/")):
+        raise ConfigError(config.source, "namespace", f"must look like /name (got {namespace!r})")
+    sp = config.stack
+    m = config.scan_merger
+    lidar_topics = [f"/{lidar.name}/scan" for lidar in robot.lidars]
+    tf = TfBuffer()
+    ekf = EkfNode(config.ekf_filter_node, start_s=start_s, phase_s=sp.ekf_phase_s)
+    merger = ScanMergerNode(
+        robot,
+        m,
+        rate_hz=sp.merger_rate_hz,
+        phase_s=sp.merger_phase_s,
+        odom_topic="/odom",
+        lidar_topics=lidar_topics,
+    )
+    lp = config.localizer
+    lp = replace(
+        lp,
+        range_min_m=m.range_min_m if lp.range_min_m is None else lp.range_min_m,
+        range_max_m=m.range_max_m if lp.range_max_m is None else lp.range_max_m,
+        min_height_m=m.min_height_m if lp.min_height_m is None else lp.min_height_m,
+        max_height_m=m.max_height_m if lp.max_height_m is None else lp.max_height_m,
+    )
+    loc_params: object = config.amcl if sp.localizer is LocalizerKind.AMCL else config.neo_localization2_node
+    localizer = default_registry().create(sp.localizer.value, grid, loc_params, rng)
+    nodes: list[Node] = [ekf, merger, LocalizerNode(localizer, tf, lp)]
+    if sp.perception:
+        if docks is None:
+            raise ConfigError(config.source, "stack.ros__parameters.perception", "needs a dock database")
+        nodes.append(DockPerceptionStackNode(_dock_type(config, docks), tf, config.dock_perception))
+    nodes.append(CmdVelMux(config.cmd_vel_mux))
+    by_name: dict[str, Node] = {}
+    for n in nodes:
+        if n.spec.name in by_name:
+            raise ConfigError(config.source, n.spec.name, "node names must be unique")
+        by_name[n.spec.name] = n
+    sensors = SENSOR_TOPICS | set(lidar_topics) | {config.ekf_filter_node.odom0, config.ekf_filter_node.imu0}
+    return Stack(config, tf, by_name, namespace, frozenset(sensors))
+
+
+def _dock_type(config: StackConfig, docks: DockDatabase) -> DockTypeEntry:
+    name = config.stack.dock_type
+    if not name:
+        if len(docks.types) != 1:
+            raise ConfigError(
+                config.source,
+                "stack.ros__parameters.dock_type",
+                f"the dock database has {len(docks.types)} types ({', '.join(docks.types)}): name one",
+            )
+        name = next(iter(docks.types))
+    if name not in docks.types:
+        raise ConfigError(
+            config.source,
+            "stack.ros__parameters.dock_type",
+            f"no dock type {name!r} (known: {', '.join(docks.types)})",
+        )
+    return docks.types[name]
