@@ -49,7 +49,7 @@ def test_bench_corners_writes_the_contract_document(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("args", "key"),
     [
-        (["bench", "sim", "--workers", "2"], "--workers"),
+        (["bench", "sim", "--workers", "0"], "--workers"),
         (["bench", "merge", "--scenario", "warehouse-v1"], "--scenario"),
         (["bench", "sim", "--report", "x"], "--report"),
     ],

@@ -17,18 +17,22 @@ EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
 
 def _add_bench(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    from amrdock.eval.experiments import experiment_names
+
     p = sub.add_parser("bench", help="run a benchmark (contract: BENCHMARKS.md)")
-    p.add_argument(
-        "experiment",
-        choices=["sim", "merge", "markers", "corners", "dock_designs", "localization", "csail"],
-    )
-    p.add_argument("--trials", type=int, default=None)
+    p.add_argument("experiment", choices=experiment_names())
+    p.add_argument("--trials", type=int, default=None, help="default: the experiment's")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument(
         "--workers",
         type=int,
         default=1,
-        help="parallel workers; only 1 for now (timings must not share cores)",
+        help="trials in K worker processes (timings are then not comparable)",
+    )
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the run in the trials file (same configuration), skipping finished trials",
     )
     p.add_argument("--scenario", default=None, help="built-in id or scenario YAML path")
     p.add_argument("--json", type=Path, default=None, help="write the result document here")
@@ -178,71 +182,30 @@ def _cmd_scenario(a: argparse.Namespace) -> int:
 
 
 def _cmd_bench(a: argparse.Namespace) -> int:
-    from amrdock.config.scenario import load_scenario
-    from amrdock.eval.report import format_table, make_document, write_document
+    from amrdock.eval.experiments import default_trials_path, get_experiment, make_config, run_experiment
+    from amrdock.eval.report import format_table, write_document
 
     def progress(msg: str) -> None:
         print(f"  .. {msg}", file=sys.stderr, flush=True)
 
-    if a.scenario is not None and a.experiment in ("merge", "markers", "csail"):
-        raise ConfigError(
-            "<command line>", "--scenario", f"bench {a.experiment} has fixed inputs (see BENCHMARKS.md)"
-        )
-    if a.report is not None and a.experiment != "localization":
-        raise ConfigError("<command line>", "--report", "only bench localization writes figures so far")
-    if a.workers != 1:
-        raise ConfigError(
-            "<command line>",
-            "--workers",
-            "only 1 is supported: the benchmarks time themselves on this machine",
-        )
-    scenario_id: str | None = None
-    summary: dict[str, object] | None = None
-    if a.experiment == "markers":
-        from amrdock.eval.bench_markers import markers_summary, run_markers_bench
-
-        rows = run_markers_bench(trials=a.trials or 5, seed=a.seed, progress=progress)
-        summary = markers_summary(rows)
-    elif a.experiment == "localization":
-        from amrdock.eval.bench_localization import run_localization_bench
-
-        sc = load_scenario(a.scenario or "warehouse-v1")
-        scenario_id = sc.id
-        rows = run_localization_bench(
-            sc,
-            trials=a.trials or 3,
-            seed=a.seed,
-            report_dir=a.report,
-            progress=progress,
-            params_file=a.params,
-        )
-    elif a.experiment == "csail":
-        from amrdock.eval.localize_carmen import run_csail_bench
-
-        data = a.data or Path("../shared/testdata/mit_csail_2d")  # beside a checkout of the repo
-        if not (data / "mit-csail.clf").is_file():
-            raise ConfigError(str(data), "--data", "needs mit-csail.clf and csail-corrected.log.gz")
-        rows = run_csail_bench(data, trials=a.trials or 3, seed=a.seed, progress=progress)
-    elif a.experiment in ("corners", "dock_designs"):
-        from amrdock.eval.corner_study import run_corner_comparison, run_dock_design_study
-
-        sc = load_scenario(a.scenario or "benchmark_room-v1")
-        scenario_id = sc.id
-        if a.experiment == "corners":
-            rows = run_corner_comparison(sc, frames=a.trials or 60, seed=a.seed, progress=progress)
-        else:
-            rows = run_dock_design_study(sc, frames=a.trials or 60, seed=a.seed)
-    elif a.experiment == "sim":
-        from amrdock.eval.bench_sim import run_sim_bench
-
-        sc = load_scenario(a.scenario or "warehouse-v1")
-        scenario_id = sc.id
-        rows = run_sim_bench(sc, trials=a.trials or 3, seed=a.seed, progress=progress)
-    else:
-        from amrdock.eval.bench_merge import run_merge_bench
-
-        rows = run_merge_bench(trials=a.trials or 2000, seed=a.seed)
-    doc = make_document(a.experiment, rows, seed=a.seed, scenario=scenario_id, summary=summary)
+    exp = get_experiment(a.experiment)
+    config = make_config(
+        exp, trials=a.trials, seed=a.seed, scenario=a.scenario, params=a.params, data=a.data, report=a.report
+    )
+    if a.workers < 1:
+        raise ConfigError("<command line>", "--workers", f"must be >= 1 (got {a.workers})")
+    if a.workers > 1:
+        print(f"note: --workers {a.workers}: timings are not comparable with one worker", file=sys.stderr)
+    trials_path = default_trials_path(exp.name, a.json)
+    progress(f"trials stream to {trials_path}")
+    doc = run_experiment(
+        config,
+        trials_path=trials_path,
+        resume=a.resume,
+        workers=a.workers,
+        report_dir=a.report,
+        progress=progress,
+    )
     if a.json is not None:  # write first: a table bug must not lose a measurement
         print(f"wrote {write_document(doc, a.json)}")
     print(format_table(doc))

@@ -48,7 +48,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -61,44 +61,38 @@ from numpy.typing import NDArray
 
 from amrdock.config.scenario import Scenario
 from amrdock.errors import ConfigError
+from amrdock.eval.localization_run import run_localization, variant_config
 from amrdock.eval.stats import distribution
-from amrdock.geometry.se2 import SE2, wrap_angle
+from amrdock.geometry.se2 import SE2
 from amrdock.localization import (
-    Amcl,
     AmclParams,
-    EkfParams,
-    Localizer,
-    NeoLocalizationParams,
-    Observation,
-    OdomEkf,
-    ScanMatcher,
-    beams_from_cloud,
-    beams_from_scan,
     load_localization_params,
 )
-from amrdock.localization.params import TUNED_AMCL_ALPHAS, TUNED_AMCL_SENSOR_MODEL, tuned_amcl_params
+from amrdock.localization.params import tuned_amcl_params
 from amrdock.maps.grid import OccupancyGrid
-from amrdock.messages import LaserScan
-from amrdock.runtime.bus import Bus
-from amrdock.runtime.nodes import feed_ekf
-from amrdock.scan.merge import MergerParams, ScanMerger
-from amrdock.sim.driver import RouteDriver
 from amrdock.sim.mapping import world_map
 from amrdock.sim.session import make_session
 from amrdock.sim.simulator import SimOptions, Simulator
+from amrdock.stack.config import StackConfig
 
 __all__ = [
     "ABLATION_VARIANTS",
     "ALL_VARIANTS",
     "ROUTES",
+    "TIMING_UNITS",
     "TUNED_VARIANTS",
     "VARIANTS",
     "WEAK_VARIANTS",
-    "LocalizationHarness",
+    "check_localization_rows",
+    "describe_localization_unit",
     "lidar_plane_map",
+    "load_localization_grid",
+    "localization_rows",
+    "localization_units",
     "plot_localization_boxes",
     "run_localization_bench",
     "run_localization_trial",
+    "run_localization_unit",
     "write_localization_report",
 ]
 
@@ -149,111 +143,6 @@ def _nees(err: F64, cov: F64) -> float:
         return math.inf
 
 
-class LocalizationHarness:
-    """Scheduler component: EKF + merger + the localizers under test, with ground-truth scoring.
-
-    Subscribes to the sensors on ``bus``; every ``period_ns`` it merges the
-    latest scans (deskewed to now with the EKF twist), feeds every localizer
-    and scores them against ``sim.true_pose()`` (from ``score_from_s`` on).
-    """
-
-    def __init__(
-        self,
-        sim: Simulator,
-        bus: Bus,
-        localizers: Mapping[str, Localizer],
-        *,
-        ekf_params: EkfParams,
-        score_from_s: float,
-        period_ns: int = 40_000_000,
-    ) -> None:
-        self.name = "localization_harness"
-        self.sim = sim
-        self.period_ns = period_ns
-        self.ekf = OdomEkf(ekf_params, start_s=sim.now_ns * 1e-9)
-        robot = sim.robot
-        self.mounts = {lidar.name: lidar.mount for lidar in robot.lidars}
-        self.merger_params = MergerParams(deskew=True)
-        self.merger = ScanMerger(self.merger_params, self.mounts, footprint=robot.footprint())
-        self.localizers = dict(localizers)
-        self.samples = {name: _Samples() for name in self.localizers}
-        self.score_from_s = score_from_s
-        self._scans: dict[str, LaserScan] = {}
-        feed_ekf(bus, self.ekf, ekf_params)
-        for lidar in robot.lidars:
-            bus.subscribe(f"/{lidar.name}/scan", self._on_scan)
-
-    def _on_scan(self, msg: object) -> None:
-        assert isinstance(msg, LaserScan)
-        self._scans[msg.header.frame_id] = msg
-
-    def observations(self, now_s: float) -> dict[str, Observation]:
-        """The variants' observations of the current merge (keys ``scan``, ``cloud``, ``both``)."""
-        tw = self.ekf.twist
-        merged = self.merger.merge(list(self._scans.values()), now_s=now_s, motion=(tw[0], tw[1], tw[2]))
-        mp = self.merger_params
-        scan = beams_from_scan(merged.scan, SE2(mp.virtual_x_m, mp.virtual_y_m, mp.virtual_yaw_rad))
-        cloud = beams_from_cloud(
-            merged.cloud,
-            range_min=mp.range_min_m,
-            range_max=mp.range_max_m,
-            cloud_in_base=SE2(mp.virtual_x_m, mp.virtual_y_m, mp.virtual_yaw_rad),
-            min_height_m=mp.min_height_m,
-            max_height_m=mp.max_height_m,
-        )
-        return {
-            "scan": Observation(now_s, (scan,)),
-            "cloud": Observation(now_s, (cloud,)),
-            "both": Observation(now_s, (scan, cloud)),
-        }
-
-    def tick(self, now_ns: int) -> None:
-        now_s = now_ns * 1e-9
-        if not self._scans:
-            return
-        self.ekf.predict(now_s)
-        odom = self.ekf.pose
-        obs = self.observations(now_s)
-        truth = self.sim.true_pose()
-        scoring = now_s >= self.score_from_s
-        for name, loc in self.localizers.items():
-            t0 = time.perf_counter()
-            est = loc.update(obs[_SOURCE[name]], odom)
-            dt_ms = (time.perf_counter() - t0) * 1e3
-            smp = self.samples[name]
-            if est is not None and scoring:
-                smp.update_ms.append(dt_ms)
-                c = est.covariance
-                smp.cov_xx.append(float(c[0, 0]))
-                smp.cov_yy.append(float(c[1, 1]))
-                smp.cov_yawyaw.append(float(c[2, 2]))
-                e = np.array(
-                    [est.pose.x - truth.x, est.pose.y - truth.y, wrap_angle(est.pose.yaw - truth.yaw)]
-                )
-                smp.nees.append(_nees(e, c))
-                smp.modes[est.mode.value] = smp.modes.get(est.mode.value, 0) + 1
-                if "particles" in est.info:
-                    smp.particles.append(float(est.info["particles"]))
-            if scoring:
-                pose = loc.map_to_odom * odom
-                smp.pos_err_cm.append(100.0 * math.hypot(pose.x - truth.x, pose.y - truth.y))
-                smp.yaw_err_deg.append(math.degrees(wrap_angle(pose.yaw - truth.yaw)))
-
-
-_SOURCE = {
-    "A_amcl_scan": "scan",
-    "B_amcl_cloud": "cloud",
-    "C_amcl_both": "both",
-    "D_scan_matcher": "cloud",
-    "D_scan_matcher_weak": "cloud",
-    "A_amcl_scan_tuned": "scan",
-    "B_amcl_cloud_tuned": "cloud",
-    "C_amcl_both_tuned": "both",
-    "A_amcl_scan_alphas": "scan",
-    "A_amcl_scan_model": "scan",
-}
-
-
 def lidar_plane_map(sim: Simulator, *, resolution_m: float = 0.05) -> OccupancyGrid:
     """Ground-truth map of what the lidars see: static geometry crossing the lidars' plane
     (+-1 cm), at ``resolution_m`` (the default band of ``world_map`` would also include
@@ -278,38 +167,6 @@ def _route_start(sc: Scenario, route: str, static_start: str | None) -> tuple[SE
     return SE2(pts[0][0], pts[0][1], heading), [(float(x), float(y)) for x, y in pts[1:]]
 
 
-def _make_localizers(
-    *,
-    variants: Sequence[str],
-    grid: OccupancyGrid,
-    params: Mapping[str, Any],
-    start: SE2,
-    init_cov: F64,
-    seed: int,
-) -> dict[str, Localizer]:
-    out: dict[str, Localizer] = {}
-    streams = np.random.SeedSequence(seed).spawn(len(ALL_VARIANTS))
-    amcl_p: AmclParams = params["amcl"]
-    amcl_by_suffix = {
-        "tuned": tuned_amcl_params(amcl_p),
-        "alphas": replace(amcl_p, **TUNED_AMCL_ALPHAS),
-        "model": replace(amcl_p, **TUNED_AMCL_SENSOR_MODEL),
-    }
-    neo_p: NeoLocalizationParams = params["neo_localization2_node"]
-    for v in variants:
-        rng = np.random.default_rng(streams[ALL_VARIANTS.index(v)])
-        loc: Localizer
-        if v == "D_scan_matcher":
-            loc = ScanMatcher(grid, neo_p, rng)
-        elif v == "D_scan_matcher_weak":
-            loc = ScanMatcher(grid, replace(neo_p, weak_constraints=True), rng)
-        else:
-            loc = Amcl(grid, amcl_by_suffix.get(v.rsplit("_", 1)[1], amcl_p), rng)
-        loc.set_initial_pose(start, init_cov)
-        out[v] = loc
-    return out
-
-
 def run_localization_trial(
     scenario: Scenario,
     route: str,
@@ -327,37 +184,51 @@ def run_localization_trial(
     init_std_deg: float = 3.0,
     grid: OccupancyGrid | None = None,
 ) -> tuple[dict[str, _Samples], float]:
-    """One simulated run of ``route`` with all ``variants``; returns their samples and the path (m)."""
+    """One simulated run of ``route`` with all ``variants``; returns their samples and the path (m).
+
+    Each variant is a whole stack (:func:`~amrdock.eval.localization_run.variant_config`
+    of the base configuration made of ``params``), hosted beside the others on the
+    same sensors; its localizer's randomness is the variant's own child of ``seed``.
+    """
     params = dict(params) if params is not None else load_localization_params(None)
     start, waypoints = _route_start(scenario, route, static_start)
-    session = make_session(scenario, seed=seed, options=SimOptions(camera=False, start_pose=start))
-    try:
-        if grid is None:
-            grid = lidar_plane_map(session.sim)
-        init_cov = np.diag([init_std_m**2, init_std_m**2, math.radians(init_std_deg) ** 2])
-        locs = _make_localizers(
-            variants=variants, grid=grid, params=params, start=start, init_cov=init_cov, seed=seed
+    base = StackConfig(
+        amcl=params["amcl"],
+        neo_localization2_node=params["neo_localization2_node"],
+        ekf_filter_node=params["ekf_filter_node"],
+    )
+    streams = np.random.SeedSequence(seed).spawn(len(ALL_VARIANTS))
+    res = run_localization(
+        scenario,
+        {v: variant_config(v, base) for v in variants},
+        start=start,
+        waypoints=waypoints,
+        seed=seed,
+        grid=grid,
+        rngs={v: np.random.default_rng(streams[ALL_VARIANTS.index(v)]) for v in variants},
+        init_std_m=init_std_m,
+        init_std_deg=init_std_deg,
+        speed_mps=speed_mps,
+        warmup_s=warmup_s,
+        static_s=static_s,
+        score_from_s=score_from_s,
+        max_time_s=max_time_s,
+    )
+    out: dict[str, _Samples] = {}
+    for v, vs in res.samples.items():
+        p = vs.pose
+        out[v] = _Samples(
+            pos_err_cm=p.pos_err_cm,
+            yaw_err_deg=p.yaw_err_deg,
+            cov_xx=p.cov_xx,
+            cov_yy=p.cov_yy,
+            cov_yawyaw=p.cov_yawyaw,
+            nees=p.nees,
+            update_ms=vs.update_ms,
+            modes=vs.modes,
+            particles=vs.particles,
         )
-        harness = LocalizationHarness(
-            session.sim, session.bus, locs, ekf_params=params["ekf_filter_node"], score_from_s=score_from_s
-        )
-        session.scheduler.add(harness, period_ns=harness.period_ns, offset_ns=harness.period_ns)
-        sched = session.scheduler
-        sched.run_for(warmup_s)
-        driver: RouteDriver | None = None
-        if waypoints:
-            driver = RouteDriver(session.sim, session.bus, waypoints, speed_mps=speed_mps)
-            sched.add(driver, period_ns=driver.period_ns)
-            while not driver.done and sched.now_ns * 1e-9 < max_time_s:
-                sched.run_for(0.5)
-            sched.run_for(0.5)
-        else:
-            sched.run_for(static_s)
-        trace = np.asarray(driver.trace) if driver is not None and driver.trace else np.zeros((0, 3))
-        path = float(np.linalg.norm(np.diff(trace[:, :2], axis=0), axis=1).sum()) if len(trace) > 1 else 0.0
-        return harness.samples, path
-    finally:
-        session.close()
+    return out, res.path_m
 
 
 def _row(route: str, variant: str, smp: _Samples, trials: int, path_m: float) -> dict[str, Any]:
@@ -372,21 +243,63 @@ def _row(route: str, variant: str, smp: _Samples, trials: int, path_m: float) ->
     return row
 
 
-def _timing_rows(
+TIMING_UNITS = ("D_scan_matcher_solo", "amcl_2000p", "amcl_2000p_tuned")
+_AMCL_2000P = ("A_amcl_scan", "B_amcl_cloud", "C_amcl_both")
+
+
+def localization_units(
+    trials: int,
+    *,
+    routes: Sequence[str] = ROUTES,
+    variants: Sequence[str] = ALL_VARIANTS,
+    timing_runs: bool = True,
+) -> list[tuple[str, int]]:
+    """The trials of a run, in order: ``(route, k)`` for every route and ``k < trials``, then
+    the timing runs ``(name, 0)`` of :data:`TIMING_UNITS` that ``variants`` call for."""
+    units = [(route, k) for route in routes for k in range(trials)]
+    if timing_runs:
+        if "D_scan_matcher" in variants:
+            units.append(("D_scan_matcher_solo", 0))
+        if any(v.startswith(("A_", "B_", "C_")) for v in variants):
+            units += [("amcl_2000p", 0), ("amcl_2000p_tuned", 0)]
+    return units
+
+
+def run_localization_unit(
     scenario: Scenario,
+    unit: tuple[str, int],
     *,
     grid: OccupancyGrid,
     params: Mapping[str, Any],
     seed: int,
-    speed_mps: float,
-    variants: Sequence[str],
-) -> list[dict[str, Any]]:
-    """Timing runs on the building route: AMCL held at exactly 2000 particles
-    (``min = max = 2000``; thesis and tuned parameters, every source; ``*_2000p``) and the
-    scan matcher alone in its process (``D_scan_matcher_solo``)."""
-    rows: list[dict[str, Any]] = []
-    if "D_scan_matcher" in variants:
-        solo, solo_path = run_localization_trial(
+    variants: Sequence[str] = ALL_VARIANTS,
+    speed_mps: float = 1.0,
+) -> dict[str, Any]:
+    """One trial of :func:`localization_units` through :func:`run_localization_trial`;
+    returns ``{"samples": {variant: samples}, "path_m": m, "wall_s": s}`` (JSON-ready).
+
+    Route trial ``k`` uses seed ``seed + k`` (the static route stands at the
+    scenario's ``k``-th start, cyclically); the timing runs use ``seed`` on the
+    building route: the scan matcher alone (``D_scan_matcher_solo``) and AMCL held
+    at exactly 2000 particles (``min = max = 2000``) with the thesis's and the tuned
+    parameters, every source (``amcl_2000p``, ``amcl_2000p_tuned``).
+    """
+    name, k = unit
+    t0 = time.perf_counter()
+    if name in ROUTES:
+        starts = list(scenario.starts)
+        smp, path = run_localization_trial(
+            scenario,
+            name,
+            seed=seed + k,
+            variants=variants,
+            params=params,
+            speed_mps=speed_mps,
+            grid=grid,
+            static_start=starts[k % len(starts)],
+        )
+    elif name == "D_scan_matcher_solo":
+        smp, path = run_localization_trial(
             scenario,
             "building",
             seed=seed,
@@ -395,22 +308,100 @@ def _timing_rows(
             speed_mps=speed_mps,
             grid=grid,
         )
-        rows.append(_row("building", "D_scan_matcher_solo", solo["D_scan_matcher"], 1, solo_path))
-    if not any(v.startswith(("A_", "B_", "C_")) for v in variants):
-        return rows
-    base: AmclParams = params["amcl"]
-    for label, amcl in (("", base), ("_tuned", tuned_amcl_params(base))):
+    elif name in ("amcl_2000p", "amcl_2000p_tuned"):
+        base: AmclParams = params["amcl"]
+        amcl = tuned_amcl_params(base) if name.endswith("_tuned") else base
         fixed = dict(params)
         fixed["amcl"] = replace(amcl, min_particles=2000, max_particles=2000)
-        names = [f"{v}{label}" for v in ("A_amcl_scan", "B_amcl_cloud", "C_amcl_both")]
-        plain = [n.replace("_tuned", "") for n in names]
         smp, path = run_localization_trial(
-            scenario, "building", seed=seed, variants=plain, params=fixed, speed_mps=speed_mps, grid=grid
+            scenario,
+            "building",
+            seed=seed,
+            variants=_AMCL_2000P,
+            params=fixed,
+            speed_mps=speed_mps,
+            grid=grid,
         )
-        for name, v in zip(names, plain, strict=True):
-            row = _row("building", f"{name}_2000p", smp[v], 1, path)
-            rows.append(row)
-    return rows
+    else:
+        raise ConfigError("<bench localization>", "unit", f"unknown trial {name!r}")
+    return {
+        "samples": {v: asdict(s) for v, s in smp.items()},
+        "path_m": path,
+        "wall_s": time.perf_counter() - t0,
+    }
+
+
+def describe_localization_unit(unit: tuple[str, int], trials: int, result: Mapping[str, Any]) -> str:
+    """The progress line of one finished trial (position error p95 per variant)."""
+    name, k = unit
+    parts = ", ".join(
+        f"{_short(v)} {np.percentile(s['pos_err_cm'], 95):.1f}"
+        for v, s in result["samples"].items()
+        if s["pos_err_cm"]
+    )
+    which = f"{name} trial {k + 1}/{trials}" if name in ROUTES else f"timing run {name}"
+    return f"{which} ({result['path_m']:.0f} m, {result['wall_s']:.0f} s wall): pos p95 cm {parts}"
+
+
+def _samples(data: Mapping[str, Any]) -> _Samples:
+    return _Samples(**{k: data[k] for k in (*METRICS, "modes", "particles")})
+
+
+def localization_rows(
+    units: Sequence[tuple[str, int]],
+    results: Sequence[Mapping[str, Any]],
+    *,
+    trials: int,
+    variants: Sequence[str] = ALL_VARIANTS,
+) -> tuple[list[dict[str, Any]], dict[tuple[str, str], _Samples]]:
+    """Rows ``route`` x ``variant`` (then the timing rows) from :func:`run_localization_unit`
+    results, and every route's samples by ``(route, variant)`` (for the report)."""
+    acc: dict[tuple[str, str], _Samples] = {}
+    paths: dict[str, list[float]] = {}
+    timing: list[dict[str, Any]] = []
+    for (name, _), res in zip(units, results, strict=True):
+        smp = {v: _samples(d) for v, d in res["samples"].items()}
+        path = float(res["path_m"])
+        if name in ROUTES:
+            paths.setdefault(name, []).append(path)
+            for v in variants:
+                acc.setdefault((name, v), _Samples()).extend(smp[v])
+        elif name == "D_scan_matcher_solo":
+            timing.append(_row("building", name, smp["D_scan_matcher"], 1, path))
+        else:
+            label = "_tuned" if name.endswith("_tuned") else ""
+            timing += [_row("building", f"{v}{label}_2000p", smp[v], 1, path) for v in _AMCL_2000P]
+    rows = [
+        _row(route, v, acc[(route, v)], trials, float(np.mean(route_paths)))
+        for route, route_paths in paths.items()
+        for v in variants
+    ]
+    return rows + timing, acc
+
+
+def load_localization_grid(scenario: Scenario, *, seed: int) -> OccupancyGrid:
+    """The localizers' map of ``scenario``: :func:`lidar_plane_map` of a fresh session."""
+    session = make_session(scenario, seed=seed, options=SimOptions(camera=False))
+    try:
+        return lidar_plane_map(session.sim)
+    finally:
+        session.close()
+
+
+def check_localization_rows(routes: Sequence[str], variants: Sequence[str]) -> None:
+    """Raise :class:`ConfigError` for an unknown route or variant."""
+    for v in variants:
+        if v not in ALL_VARIANTS:
+            raise ConfigError(
+                "<bench localization>",
+                "variants",
+                f"unknown variant {v!r} (known: {', '.join(ALL_VARIANTS)})",
+            )
+    for r in routes:
+        if r not in ROUTES:
+            raise ConfigError(
+                "<bench localization>", "routes", f"unknown route {r!r} (known: {', '.join(ROUTES)})"
+            )
 
 
 def run_localization_bench(
@@ -439,71 +430,25 @@ def run_localization_bench(
     ``nees_dof`` (3), the fraction of updates per constraint ``modes`` and
     the AMCL ``particles`` distribution. With ``report_dir`` it writes
     ``localization_samples.npz`` (every sample) and the box plots drawn from it.
+    The trials are :func:`localization_units`, each run by :func:`run_localization_unit`.
     """
     if trials < 1:
         raise ValueError("trials: must be >= 1")
-    for v in variants:
-        if v not in ALL_VARIANTS:
-            raise ConfigError(
-                "<bench localization>",
-                "variants",
-                f"unknown variant {v!r} (known: {', '.join(ALL_VARIANTS)})",
-            )
-    for r in routes:
-        if r not in ROUTES:
-            raise ConfigError(
-                "<bench localization>", "routes", f"unknown route {r!r} (known: {', '.join(ROUTES)})"
-            )
+    check_localization_rows(routes, variants)
     params = load_localization_params(params_file)
-    session = make_session(scenario, seed=seed, options=SimOptions(camera=False))
-    try:
-        grid = lidar_plane_map(session.sim)
-    finally:
-        session.close()
-    rows: list[dict[str, Any]] = []
-    all_samples: dict[tuple[str, str], _Samples] = {}
-    for route in routes:
-        acc = {v: _Samples() for v in variants}
-        paths: list[float] = []
-        starts = list(scenario.starts)
-        for k in range(trials):
-            t0 = time.perf_counter()
-            smp, path = run_localization_trial(
-                scenario,
-                route,
-                seed=seed + k,
-                variants=variants,
-                params=params,
-                speed_mps=speed_mps,
-                grid=grid,
-                static_start=starts[k % len(starts)],
-            )
-            paths.append(path)
-            for v in variants:
-                acc[v].extend(smp[v])
-            if progress is not None:
-                parts = ", ".join(
-                    f"{_short(v)} {np.percentile(smp[v].pos_err_cm, 95):.1f}"
-                    for v in variants
-                    if smp[v].pos_err_cm
-                )
-                progress(
-                    f"{route} trial {k + 1}/{trials} ({path:.0f} m, {time.perf_counter() - t0:.0f} s wall): "
-                    f"pos p95 cm {parts}"
-                )
-        for v in variants:
-            rows.append(_row(route, v, acc[v], trials, float(np.mean(paths))))
-            all_samples[(route, v)] = acc[v]
-    if timing_runs:
-        rows.extend(
-            _timing_rows(
-                scenario, grid=grid, params=params, seed=seed, speed_mps=speed_mps, variants=variants
-            )
+    grid = load_localization_grid(scenario, seed=seed)
+    units = localization_units(trials, routes=routes, variants=variants, timing_runs=timing_runs)
+    results: list[dict[str, Any]] = []
+    for unit in units:
+        res = run_localization_unit(
+            scenario, unit, grid=grid, params=params, seed=seed, variants=variants, speed_mps=speed_mps
         )
+        results.append(res)
         if progress is not None:
-            progress("timing runs on the building route done (AMCL at 2000 particles, scan matcher alone)")
+            progress(describe_localization_unit(unit, trials, res))
+    rows, samples = localization_rows(units, results, trials=trials, variants=variants)
     if report_dir is not None:
-        write_localization_report(Path(report_dir), all_samples, scenario.id)
+        write_localization_report(Path(report_dir), samples, scenario.id)
     return rows
 
 

@@ -40,8 +40,8 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
 import numpy as np
@@ -66,7 +66,15 @@ from amrdock.perception.pose import marker_yaw_in_camera
 from amrdock.sim.session import make_session
 from amrdock.sim.simulator import SimOptions, Simulator
 
-__all__ = ["DOCKS", "METHODS", "markers_summary", "run_markers_bench"]
+__all__ = [
+    "DOCKS",
+    "METHODS",
+    "markers_rows",
+    "markers_summary",
+    "markers_units",
+    "run_markers_bench",
+    "run_markers_trial",
+]
 
 DOCKS: Mapping[str, str] = {"default": "benchmark_room-v1", "thesis_single": "benchmark_room_single-v1"}
 METHODS = ("amrdock", "ros2_aruco_baseline", "amrdock_ema", "amrdock_nofilter")
@@ -148,6 +156,19 @@ class _Acc:
     track_ms: list[float] = field(default_factory=list)
     flips: int = 0
     nees: list[float] = field(default_factory=list)
+
+    def extend(self, other: _Acc) -> None:
+        """Append ``other``'s samples (a later trial) to these."""
+        for f in fields(self):
+            mine, theirs = getattr(self, f.name), getattr(other, f.name)
+            if isinstance(mine, list):
+                mine.extend(theirs)
+            else:
+                setattr(self, f.name, mine + theirs)
+
+    @classmethod
+    def from_json(cls, data: Mapping[str, Any]) -> _Acc:
+        return cls(**{f.name: data[f.name] for f in fields(cls)})
 
 
 def _record(
@@ -271,6 +292,80 @@ def _run_one(
             accs[name].spread_yaw_deg.append(math.degrees(0.5 * float(yw.max() - yw.min())))
 
 
+def markers_units(
+    trials: int, docks: Sequence[str] = tuple(DOCKS), conditions: Sequence[str] = CONDITIONS
+) -> list[tuple[str, str, int]]:
+    """The trials of a run, in order: ``(dock, condition, k)``, ``k < trials``."""
+    return [(d, c, k) for d in docks for c in conditions for k in range(trials)]
+
+
+def run_markers_trial(
+    sc: Scenario,
+    condition: str,
+    *,
+    seed: int,
+    methods: Sequence[str] = METHODS,
+    static_s: float = 3.0,
+) -> dict[str, Any]:
+    """One run of ``condition`` on ``sc`` with every method on the same frames; returns
+    ``{method: samples}`` (JSON-ready; the per-frame errors and counts of one trial)."""
+    accs = {m: _Acc() for m in methods}
+    _run_one(sc, condition, seed, accs, static_s=static_s)
+    return {m: asdict(a) for m, a in accs.items()}
+
+
+def _trial_p95(result: Mapping[str, Any], method: str) -> float:
+    pos = result[method]["dock_pos_mm"]
+    return float(np.percentile(np.abs(pos), 95)) if pos else float("nan")
+
+
+def markers_rows(
+    units: Sequence[tuple[str, str, int]],
+    results: Sequence[Mapping[str, Any]],
+    *,
+    trials: int,
+    scenario_ids: Mapping[str, str],
+    methods: Sequence[str] = METHODS,
+) -> list[dict[str, Any]]:
+    """Rows keyed by ``method`` x ``condition`` x ``dock`` from :func:`run_markers_trial`
+    results (the samples of a row's trials concatenated in trial order)."""
+    groups: dict[tuple[str, str], dict[str, _Acc]] = {}
+    for (dock_name, condition, _), res in zip(units, results, strict=True):
+        accs = groups.setdefault((dock_name, condition), {m: _Acc() for m in methods})
+        for m in methods:
+            accs[m].extend(_Acc.from_json(res[m]))
+    rows: list[dict[str, Any]] = []
+    for (dock_name, condition), accs in groups.items():
+        for m in methods:
+            a = accs[m]
+            rows.append(
+                {
+                    "method": m,
+                    "condition": condition,
+                    "dock": dock_name,
+                    "scenario": scenario_ids[dock_name],
+                    "trials": trials,
+                    "frames": a.frames,
+                    "detect_rate": a.detected / a.frames if a.frames else float("nan"),
+                    "marker_pos_err_mm": distribution(a.marker_pos_mm),
+                    "marker_yaw_err_deg": distribution(a.marker_yaw_deg),
+                    "dock_pos_err_mm": distribution(a.dock_pos_mm),
+                    "dock_yaw_err_deg": distribution(a.dock_yaw_deg),
+                    "dock_err_x_mm": distribution(a.dock_x_mm),
+                    "dock_err_y_mm": distribution(a.dock_y_mm),
+                    "dock_spread_x_mm": distribution(a.spread_x_mm),
+                    "dock_spread_yaw_deg": distribution(a.spread_yaw_deg),
+                    "flips": a.flips,
+                    "flip_rate": a.flips / len(a.dock_pos_mm) if a.dock_pos_mm else float("nan"),
+                    "dock_nees": distribution(a.nees),
+                    "detect_ms": distribution(a.ms),
+                    "detect_full_ms": distribution(a.full_ms),
+                    "detect_track_ms": distribution(a.track_ms),
+                }
+            )
+    return rows
+
+
 def run_markers_bench(
     *,
     trials: int,
@@ -286,50 +381,25 @@ def run_markers_bench(
     ``trials`` repetitions per condition and dock with seeds ``seed + k``
     (camera noise, the static pose jitter and the moving line's sideways
     shift); ``scenarios`` maps dock names to scenarios (default :data:`DOCKS`);
-    ``methods`` and ``conditions`` select rows (default: all).
+    ``methods`` and ``conditions`` select rows (default: all). Trial
+    ``(dock, condition, k)`` is :func:`run_markers_trial` with seed ``seed + k``.
     """
-    docks = dict(scenarios) if scenarios is not None else dict(DOCKS)
-    rows: list[dict[str, Any]] = []
-    for dock_name, sc_ref in docks.items():
-        sc = load_scenario(sc_ref) if isinstance(sc_ref, str) else sc_ref
-        for condition in conditions:
-            accs = {m: _Acc() for m in methods}
-            for k in range(trials):
-                _run_one(sc, condition, seed + k, accs, static_s=static_s)
-                if progress is not None:
-                    a = accs[methods[0]]
-                    p95 = float(np.percentile(np.abs(a.dock_pos_mm), 95)) if a.dock_pos_mm else float("nan")
-                    progress(
-                        f"{dock_name} {condition} trial {k + 1}/{trials}: {methods[0]} dock p95 {p95:.2f} mm"
-                    )
-            for m in methods:
-                a = accs[m]
-                rows.append(
-                    {
-                        "method": m,
-                        "condition": condition,
-                        "dock": dock_name,
-                        "scenario": sc.id,
-                        "trials": trials,
-                        "frames": a.frames,
-                        "detect_rate": a.detected / a.frames if a.frames else float("nan"),
-                        "marker_pos_err_mm": distribution(a.marker_pos_mm),
-                        "marker_yaw_err_deg": distribution(a.marker_yaw_deg),
-                        "dock_pos_err_mm": distribution(a.dock_pos_mm),
-                        "dock_yaw_err_deg": distribution(a.dock_yaw_deg),
-                        "dock_err_x_mm": distribution(a.dock_x_mm),
-                        "dock_err_y_mm": distribution(a.dock_y_mm),
-                        "dock_spread_x_mm": distribution(a.spread_x_mm),
-                        "dock_spread_yaw_deg": distribution(a.spread_yaw_deg),
-                        "flips": a.flips,
-                        "flip_rate": a.flips / len(a.dock_pos_mm) if a.dock_pos_mm else float("nan"),
-                        "dock_nees": distribution(a.nees),
-                        "detect_ms": distribution(a.ms),
-                        "detect_full_ms": distribution(a.full_ms),
-                        "detect_track_ms": distribution(a.track_ms),
-                    }
-                )
-    return rows
+    refs = dict(scenarios) if scenarios is not None else dict(DOCKS)
+    docks = {name: load_scenario(ref) if isinstance(ref, str) else ref for name, ref in refs.items()}
+    units = markers_units(trials, tuple(docks), conditions)
+    results: list[dict[str, Any]] = []
+    for dock_name, condition, k in units:
+        res = run_markers_trial(
+            docks[dock_name], condition, seed=seed + k, methods=methods, static_s=static_s
+        )
+        results.append(res)
+        if progress is not None:
+            progress(
+                f"{dock_name} {condition} trial {k + 1}/{trials}: "
+                f"{methods[0]} dock p95 {_trial_p95(res, methods[0]):.2f} mm"
+            )
+    ids = {name: sc.id for name, sc in docks.items()}
+    return markers_rows(units, results, trials=trials, scenario_ids=ids, methods=methods)
 
 
 def markers_summary(rows: list[dict[str, Any]]) -> dict[str, Any]:

@@ -10,7 +10,10 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -23,7 +26,7 @@ from amrdock.messages import Header, LaserScan, Time
 from amrdock.scan._reference import reference_merge
 from amrdock.scan.merge import MergerParams, ScanMerger
 
-__all__ = ["Room", "random_scene", "run_merge_bench", "simulate_scan"]
+__all__ = ["Room", "merge_rows", "random_scene", "run_merge_bench", "run_merge_trial", "simulate_scan"]
 
 F64 = NDArray[np.float64]
 
@@ -149,6 +152,67 @@ def _scenes(robot: RobotDescription, trials: int, rng: np.random.Generator) -> l
     return out
 
 
+@lru_cache(maxsize=1)
+def _robot() -> RobotDescription:
+    return load_robot("amr-v1")
+
+
+def run_merge_trial(*, seed: int, index: int) -> dict[str, Any]:
+    """One synthetic scene (its generator: ``SeedSequence(seed, spawn_key=(index,))``) merged by
+    the vectorized merger and by the loop reference.
+
+    Returns ``{"amrdock_ms", "oracle_ms", "max_err_vs_oracle_m"}`` (JSON-ready); raises
+    ``AssertionError`` if the +inf patterns disagree. The merger is built per trial and
+    called once untimed (beam tables), so a trial depends on nothing but its arguments.
+    """
+    robot = _robot()
+    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(index,)))
+    mounts: dict[str, SE3] = {lidar.name: lidar.mount for lidar in robot.lidars}
+    params = MergerParams()
+    footprint = robot.footprint()
+    merger = ScanMerger(params, mounts, footprint=footprint)
+    (scans,) = _scenes(robot, 1, rng)
+    now_s = 10.0
+    merger.merge(scans, now_s=now_s)  # build the beam tables outside the timing
+    t0 = time.perf_counter()
+    merged = merger.merge(scans, now_s=now_s)
+    fast_ms = (time.perf_counter() - t0) * 1e3
+    t0 = time.perf_counter()
+    ref = reference_merge(scans, mounts, params, now_s=now_s, footprint=footprint)
+    ref_ms = (time.perf_counter() - t0) * 1e3
+    a = merged.scan.ranges.astype(np.float64)
+    b = np.asarray(ref.ranges, dtype=np.float32).astype(np.float64)
+    fin = np.isfinite(b)
+    if not np.array_equal(np.isfinite(a), fin) or np.isnan(a).any():
+        raise AssertionError("merger and oracle disagree on the empty-bin (+inf) pattern")
+    max_err = float(np.max(np.abs(a[fin] - b[fin]))) if fin.any() else 0.0
+    return {"amrdock_ms": fast_ms, "oracle_ms": ref_ms, "max_err_vs_oracle_m": max_err}
+
+
+def merge_rows(results: Sequence[Mapping[str, Any]]) -> list[dict[str, object]]:
+    """The two rows (``amrdock``, ``oracle_loop``) from :func:`run_merge_trial` results."""
+    robot = _robot()
+    beams_in = sum(lidar.beams for lidar in robot.lidars)
+    bins = MergerParams().bins
+    max_err = max((float(r["max_err_vs_oracle_m"]) for r in results), default=0.0)
+    return [
+        {
+            "method": "amrdock",
+            "merge_ms": distribution(float(r["amrdock_ms"]) for r in results),
+            "beams_in": beams_in,
+            "bins_out": bins,
+            "max_err_vs_oracle_m": max_err,
+        },
+        {
+            "method": "oracle_loop",
+            "merge_ms": distribution(float(r["oracle_ms"]) for r in results),
+            "beams_in": beams_in,
+            "bins_out": bins,
+            "max_err_vs_oracle_m": 0.0,
+        },
+    ]
+
+
 def run_merge_bench(*, trials: int = 2000, seed: int = 0) -> list[dict[str, object]]:
     """Time the vectorized merger and the loop reference on the same synthetic scans.
 
@@ -156,53 +220,9 @@ def run_merge_bench(*, trials: int = 2000, seed: int = 0) -> list[dict[str, obje
     ``merge_ms`` (distribution of per-call wall times, ms), ``beams_in``,
     ``bins_out`` and ``max_err_vs_oracle_m`` (max |range difference| over
     finite bins; raises ``AssertionError`` if the +inf patterns disagree).
-    The oracle is run on ``trials`` inputs too, about 4 ms each.
+    The oracle is run on ``trials`` inputs too, about 4 ms each. Trial ``k`` is
+    :func:`run_merge_trial` ``(seed=seed, index=k)``.
     """
     if trials < 1:
         raise ValueError("trials: must be >= 1")
-    robot = load_robot("amr-v1")
-    rng = np.random.default_rng(seed)
-    mounts: dict[str, SE3] = {lidar.name: lidar.mount for lidar in robot.lidars}
-    params = MergerParams()
-    footprint = robot.footprint()
-    merger = ScanMerger(params, mounts, footprint=footprint)
-    scenes = _scenes(robot, trials, rng)
-    now_s = 10.0
-    merger.merge(scenes[0], now_s=now_s)  # build the beam tables outside the timing
-    fast_ms: list[float] = []
-    ref_ms: list[float] = []
-    fast_out: list[NDArray[np.float32]] = []
-    for scans in scenes:  # the two methods are timed in separate passes
-        t0 = time.perf_counter()
-        merged = merger.merge(scans, now_s=now_s)
-        fast_ms.append((time.perf_counter() - t0) * 1e3)
-        fast_out.append(merged.scan.ranges)
-    max_err = 0.0
-    for scans, ranges in zip(scenes, fast_out, strict=True):
-        t0 = time.perf_counter()
-        ref = reference_merge(scans, mounts, params, now_s=now_s, footprint=footprint)
-        ref_ms.append((time.perf_counter() - t0) * 1e3)
-        a = ranges.astype(np.float64)
-        b = np.asarray(ref.ranges, dtype=np.float32).astype(np.float64)
-        fin = np.isfinite(b)
-        if not np.array_equal(np.isfinite(a), fin) or np.isnan(a).any():
-            raise AssertionError("merger and oracle disagree on the empty-bin (+inf) pattern")
-        if fin.any():
-            max_err = max(max_err, float(np.max(np.abs(a[fin] - b[fin]))))
-    beams_in = sum(lidar.beams for lidar in robot.lidars)
-    return [
-        {
-            "method": "amrdock",
-            "merge_ms": distribution(fast_ms),
-            "beams_in": beams_in,
-            "bins_out": params.bins,
-            "max_err_vs_oracle_m": max_err,
-        },
-        {
-            "method": "oracle_loop",
-            "merge_ms": distribution(ref_ms),
-            "beams_in": beams_in,
-            "bins_out": params.bins,
-            "max_err_vs_oracle_m": 0.0,
-        },
-    ]
+    return merge_rows([run_merge_trial(seed=seed, index=k) for k in range(trials)])

@@ -44,11 +44,16 @@ from amrdock.sim.session import make_session
 from amrdock.sim.simulator import SimOptions
 
 __all__ = [
+    "CANDIDATE_DOCKS",
     "DEFAULT_METHODS",
     "CornerFrame",
+    "comparison_dictionaries",
     "render_frames",
     "run_corner_comparison",
+    "run_corner_comparison_trial",
     "run_corner_study",
+    "run_dock_design_study",
+    "run_dock_design_trial",
     "true_corners",
     "with_dictionary",
 ]
@@ -228,19 +233,40 @@ def with_dictionary(scenario: Scenario, dictionary: str) -> Scenario:
     return replace(scenario, dock_types=types)
 
 
+def comparison_dictionaries(scenario: Scenario) -> tuple[str, ...]:
+    """The trials of :func:`run_corner_comparison`, in order: the scenario's own marker
+    dictionary, then AprilTag 36h11 (once if they are the same)."""
+    own = scenario.dock_types[scenario.docks[0].type].markers[0].dictionary
+    return tuple(dict.fromkeys((own, "DICT_APRILTAG_36h11")))
+
+
+def run_corner_comparison_trial(
+    scenario: Scenario,
+    dictionary: str,
+    *,
+    frames: int = 60,
+    seed: int = 0,
+    progress: Callable[[str], None] | None = None,
+) -> list[dict[str, Any]]:
+    """:func:`run_corner_study` with the markers printed from ``dictionary``; its rows with a
+    ``dictionary`` field (methods that cannot read it are left out)."""
+    own = scenario.dock_types[scenario.docks[0].type].markers[0].dictionary
+    sc = scenario if dictionary == own else with_dictionary(scenario, dictionary)
+    rows = run_corner_study(sc, frames=frames, seed=seed, progress=progress)
+    return [{"dictionary": dictionary, **row} for row in rows if "error" not in row]
+
+
 def run_corner_comparison(
     scenario: Scenario, *, frames: int = 60, seed: int = 0, progress: Callable[[str], None] | None = None
 ) -> list[dict[str, Any]]:
     """:func:`run_corner_study` on the scenario's own markers and again with the markers
     printed as AprilTag 36h11 (so that AprilTag 3 competes on the same poses); every row
-    gets a ``dictionary`` field."""
+    gets a ``dictionary`` field. One trial per dictionary (:func:`comparison_dictionaries`)."""
     rows: list[dict[str, Any]] = []
-    own = scenario.dock_types[scenario.docks[0].type].markers[0].dictionary
-    for dictionary in dict.fromkeys((own, "DICT_APRILTAG_36h11")):
-        sc = scenario if dictionary == own else with_dictionary(scenario, dictionary)
-        for row in run_corner_study(sc, frames=frames, seed=seed, progress=progress):
-            if "error" not in row:
-                rows.append({"dictionary": dictionary, **row})
+    for dictionary in comparison_dictionaries(scenario):
+        rows.extend(
+            run_corner_comparison_trial(scenario, dictionary, frames=frames, seed=seed, progress=progress)
+        )
     return rows
 
 
@@ -279,6 +305,64 @@ CANDIDATE_DOCKS: dict[str, tuple[MarkerSpec, ...]] = {
 }
 
 
+def run_dock_design_trial(
+    base: Scenario,
+    name: str,
+    markers: tuple[MarkerSpec, ...],
+    *,
+    frames: int = 60,
+    seed: int = 0,
+    detector: str = "opencv_edge",
+) -> list[dict[str, Any]]:
+    """The ``static`` and ``moving`` rows of one dock design (:func:`run_dock_design_study`)."""
+    robot = load_robot(base.robot)
+    spec = robot.camera
+    cam = PinholeCamera(spec.camera_matrix(), np.zeros(5), spec.width, spec.height)
+    rows: list[dict[str, Any]] = []
+    dtype = replace(base.dock_types[base.docks[0].type], markers=markers)
+    sc = replace(base, dock_types={"candidate": dtype}, docks=(replace(base.docks[0], type="candidate"),))
+    rig = dock_database_from_scenario(sc).dock(sc.docks[0].id)[1].rig()
+    est = DockPoseEstimator(rig, cam, spec.optical_in_base)
+    det = make_detector(detector, markers[0].dictionary)
+    rng = np.random.default_rng(seed)
+    contact = sc.contact_in_map()
+    stage = sc.staging_in_map()
+    static = []
+    for _ in range(frames):
+        dx, dy = (float(v) for v in rng.uniform(-0.02, 0.02, 2))
+        static.append(stage * SE2(dx, dy, math.radians(float(rng.uniform(-1.0, 1.0)))))
+    moving = []
+    for s in np.linspace(1.0, 2.5, frames):
+        p = contact * SE2(-s * math.cos(math.radians(10.0)), s * math.sin(math.radians(10.0)), 0.0)
+        moving.append(SE2(p.x, p.y, math.pi + math.radians(float(rng.uniform(-2.0, 2.0)))))
+    for condition, poses in (("static", static), ("moving", moving)):
+        pos, yaw, times = [], [], []
+        for fr in render_frames(sc, poses, seed=seed + 1):
+            t0 = time.perf_counter()
+            cands = est.measure(det.detect(fr.gray), fr.base_in_map)
+            times.append(1e3 * (time.perf_counter() - t0))
+            if not cands:
+                pos.append(math.inf)
+                yaw.append(math.inf)
+                continue
+            err = contact.inverse() * SE2.from_array(cands[0].z)
+            pos.append(1e3 * math.hypot(err.x, err.y))
+            yaw.append(math.degrees(err.yaw))
+        rows.append(
+            {
+                "dock": name,
+                "condition": condition,
+                "markers": len(markers),
+                "detect_rate": float(np.mean(np.isfinite(pos))),
+                "dock_pos_err_mm": distribution(pos),
+                "dock_yaw_err_deg": distribution(yaw),
+                "flips": int(np.sum(np.abs(np.asarray(yaw)) > 5.0)),
+                "frame_ms": distribution(times),
+            }
+        )
+    return rows
+
+
 def run_dock_design_study(
     base: Scenario,
     *,
@@ -290,51 +374,9 @@ def run_dock_design_study(
     """Per-frame (unfiltered) contact error of each dock design, rows keyed by ``dock`` and
     ``condition``: ``static`` (staging pose jittered by 2 cm / 1 deg) and ``moving`` (the
     markers bench's line, 1-2.5 m at 10 deg, as static frames). Planar joint fit of all
-    detected markers, the lowest-error solution (no temporal help: flips count)."""
-    robot = load_robot(base.robot)
-    spec = robot.camera
-    cam = PinholeCamera(spec.camera_matrix(), np.zeros(5), spec.width, spec.height)
+    detected markers, the lowest-error solution (no temporal help: flips count). One trial
+    per design (:func:`run_dock_design_trial`)."""
     rows: list[dict[str, Any]] = []
     for name, markers in designs.items():
-        dtype = replace(base.dock_types[base.docks[0].type], markers=markers)
-        sc = replace(base, dock_types={"candidate": dtype}, docks=(replace(base.docks[0], type="candidate"),))
-        rig = dock_database_from_scenario(sc).dock(sc.docks[0].id)[1].rig()
-        est = DockPoseEstimator(rig, cam, spec.optical_in_base)
-        det = make_detector(detector, markers[0].dictionary)
-        rng = np.random.default_rng(seed)
-        contact = sc.contact_in_map()
-        stage = sc.staging_in_map()
-        static = []
-        for _ in range(frames):
-            dx, dy = (float(v) for v in rng.uniform(-0.02, 0.02, 2))
-            static.append(stage * SE2(dx, dy, math.radians(float(rng.uniform(-1.0, 1.0)))))
-        moving = []
-        for s in np.linspace(1.0, 2.5, frames):
-            p = contact * SE2(-s * math.cos(math.radians(10.0)), s * math.sin(math.radians(10.0)), 0.0)
-            moving.append(SE2(p.x, p.y, math.pi + math.radians(float(rng.uniform(-2.0, 2.0)))))
-        for condition, poses in (("static", static), ("moving", moving)):
-            pos, yaw, times = [], [], []
-            for fr in render_frames(sc, poses, seed=seed + 1):
-                t0 = time.perf_counter()
-                cands = est.measure(det.detect(fr.gray), fr.base_in_map)
-                times.append(1e3 * (time.perf_counter() - t0))
-                if not cands:
-                    pos.append(math.inf)
-                    yaw.append(math.inf)
-                    continue
-                err = contact.inverse() * SE2.from_array(cands[0].z)
-                pos.append(1e3 * math.hypot(err.x, err.y))
-                yaw.append(math.degrees(err.yaw))
-            rows.append(
-                {
-                    "dock": name,
-                    "condition": condition,
-                    "markers": len(markers),
-                    "detect_rate": float(np.mean(np.isfinite(pos))),
-                    "dock_pos_err_mm": distribution(pos),
-                    "dock_yaw_err_deg": distribution(yaw),
-                    "flips": int(np.sum(np.abs(np.asarray(yaw)) > 5.0)),
-                    "frame_ms": distribution(times),
-                }
-            )
+        rows.extend(run_dock_design_trial(base, name, markers, frames=frames, seed=seed, detector=detector))
     return rows

@@ -47,11 +47,13 @@ __all__ = [
     "CSAIL_NEO_OVERRIDES",
     "build_reference_map",
     "csail_params",
+    "csail_rows",
     "estimate_odom_time_offset",
     "localize_carmen",
     "odometry_at",
     "run_csail_bench",
     "run_csail_experiment",
+    "run_csail_trial",
 ]
 
 F64 = NDArray[np.float64]
@@ -449,6 +451,61 @@ def run_csail_experiment(
     return doc
 
 
+def run_csail_trial(data_dir: str | Path, localizer: str, *, seed: int) -> dict[str, Any]:
+    """One :func:`run_csail_experiment` as a benchmark trial: ``{"errors_m",
+    "errors_yaw_deg", "update_times_ms", "map_scans", "odom_time_offset_s"}`` (JSON-ready)."""
+    doc = run_csail_experiment(data_dir, localizer=localizer, seed=seed)
+    return {
+        "errors_m": [float(e) for e in doc["errors_m"]],
+        "errors_yaw_deg": [float(e) for e in doc["errors_yaw_deg"]],
+        "update_times_ms": [float(t) for t in doc["update_times_ms"]],
+        "map_scans": doc.get("map_scans"),
+        "odom_time_offset_s": doc.get("odom_time_offset_s"),
+    }
+
+
+def csail_rows(
+    units: Sequence[tuple[str, int]], results: Sequence[Mapping[str, Any]], *, trials: int, seed: int
+) -> list[dict[str, Any]]:
+    """One row per ``method`` from the :func:`run_csail_trial` results of ``units``
+    (``(localizer, k)``, seed ``seed + k``)."""
+    rows: list[dict[str, Any]] = []
+    for name in dict.fromkeys(u[0] for u in units):
+        mine = [(k, r) for (n, k), r in zip(units, results, strict=True) if n == name]
+        pos: list[float] = []
+        yaw: list[float] = []
+        upd: list[float] = []
+        per_seed: list[dict[str, float]] = []
+        for k, res in mine:
+            errs = np.asarray(res["errors_m"], dtype=np.float64)
+            pos.extend(100.0 * errs)
+            yaw.extend(np.asarray(res["errors_yaw_deg"], dtype=np.float64))
+            upd.extend(res["update_times_ms"])
+            per_seed.append(
+                {
+                    "seed": seed + k,
+                    "pos_p50_cm": float(100 * np.median(errs)),
+                    "pos_p95_cm": float(100 * np.percentile(errs, 95)),
+                }
+            )
+        last = mine[-1][1] if mine else {}
+        rows.append(
+            {
+                "method": name,
+                "condition": "csail_half_map",
+                "trials": trials,
+                "evaluated_poses": len(pos) // max(trials, 1),
+                "map_scans": last.get("map_scans"),
+                "odom_time_offset_s": last.get("odom_time_offset_s"),
+                "pos_err_cm": distribution(pos),
+                "yaw_err_deg": distribution(yaw),
+                "update_ms": distribution(upd),
+                "per_seed": per_seed,
+            }
+        )
+    return rows
+
+
 def run_csail_bench(
     data_dir: str | Path,
     *,
@@ -459,42 +516,13 @@ def run_csail_bench(
 ) -> list[dict[str, Any]]:
     """:func:`run_csail_experiment` for each localizer and ``trials`` seeds: one row per
     ``method`` with ``pos_err_cm`` and ``yaw_err_deg`` over every evaluated pose of all
-    seeds, the per-seed medians and p95s, and ``update_ms``."""
-    rows: list[dict[str, Any]] = []
-    for name in localizers:
-        pos: list[float] = []
-        yaw: list[float] = []
-        upd: list[float] = []
-        per_seed: list[dict[str, float]] = []
-        doc: dict[str, Any] = {}
-        for k in range(trials):
-            doc = run_csail_experiment(data_dir, localizer=name, seed=seed + k)
-            errs = np.asarray(doc["errors_m"], dtype=np.float64)
-            yerr = np.asarray(doc["errors_yaw_deg"], dtype=np.float64)
-            pos.extend(100.0 * errs)
-            yaw.extend(yerr)
-            upd.extend(doc["update_times_ms"])
-            per_seed.append(
-                {
-                    "seed": seed + k,
-                    "pos_p50_cm": float(100 * np.median(errs)),
-                    "pos_p95_cm": float(100 * np.percentile(errs, 95)),
-                }
-            )
-            if progress is not None:
-                progress(f"{name} seed {seed + k}: median {per_seed[-1]['pos_p50_cm']:.1f} cm")
-        rows.append(
-            {
-                "method": name,
-                "condition": "csail_half_map",
-                "trials": trials,
-                "evaluated_poses": len(pos) // max(trials, 1),
-                "map_scans": doc.get("map_scans"),
-                "odom_time_offset_s": doc.get("odom_time_offset_s"),
-                "pos_err_cm": distribution(pos),
-                "yaw_err_deg": distribution(yaw),
-                "update_ms": distribution(upd),
-                "per_seed": per_seed,
-            }
-        )
-    return rows
+    seeds, the per-seed medians and p95s, and ``update_ms``. Trial ``(localizer, k)`` is
+    :func:`run_csail_trial` with seed ``seed + k``."""
+    units = [(name, k) for name in localizers for k in range(trials)]
+    results: list[dict[str, Any]] = []
+    for name, k in units:
+        results.append(run_csail_trial(data_dir, name, seed=seed + k))
+        if progress is not None:
+            med = 100 * float(np.median(results[-1]["errors_m"]))
+            progress(f"{name} seed {seed + k}: median {med:.1f} cm")
+    return csail_rows(units, results, trials=trials, seed=seed)

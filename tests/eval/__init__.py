@@ -1,0 +1,1 @@
+"""Tests of amrdock.eval (the benchmark machinery; real experiments, small runs)."""
