@@ -8,12 +8,13 @@ pose is integrated exactly for a constant twist over each 20 ms step.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from amrdock.control.interfaces import FollowerStatus, PathFollower, Twist2D
+from amrdock.control import FollowerStatus, PathFollower, Twist2D
 from amrdock.description.robot import Limits
 from amrdock.geometry.se2 import SE2
 
@@ -103,7 +104,7 @@ def line(x0: float, y0: float, x1: float, y1: float, yaw_goal: float, step: floa
 
 def polyline(points: list[tuple[float, float]], yaw_goal: float, step: float = 0.05) -> np.ndarray:
     parts = []
-    for (xa, ya), (xb, yb) in zip(points[:-1], points[1:], strict=True):
+    for (xa, ya), (xb, yb) in itertools.pairwise(points):
         seg = line(xa, ya, xb, yb, 0.0, step)
         seg[-1, 2] = seg[0, 2]
         parts.append(seg if not parts else seg[1:])

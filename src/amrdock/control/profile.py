@@ -74,6 +74,12 @@ class VelocityProfile:
         """Profile speed (m/s) at arc length ``s_m``, linearly interpolated in ``v**2``."""
         return math.sqrt(max(float(np.interp(s_m, self.s, self.v * self.v)), 0.0))
 
+    def speed_after(self, s_m: float, ahead_s: float) -> float:
+        """Profile speed (m/s) ``ahead_s`` seconds after passing ``s_m`` (0 beyond the end or a stop)."""
+        t = np.minimum(self.t, 1e12)
+        t_now = float(np.interp(s_m, self.s, t))
+        return float(np.interp(t_now + ahead_s, t, self.v, right=float(self.v[-1])))
+
     def time_at(self, s_m: float) -> float:
         """Profile time (s) at arc length ``s_m``."""
         return float(np.interp(s_m, self.s, self.t))
