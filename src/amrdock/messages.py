@@ -4,16 +4,29 @@ Field names, units and frames follow ``std_msgs``, ``geometry_msgs``,
 ``sensor_msgs``, ``nav_msgs`` and ``tf2_msgs`` so that the recorder and the
 ``ros2/`` adapters convert them 1:1. Arrays are numpy arrays (``ranges`` is
 float32 as in ROS). Messages are frozen; do not mutate their arrays.
+
+Every message class names its ROS type in ``ROS_TYPE`` (``pkg/msg/Name``;
+:func:`ros_type_name`, :data:`ROS_MESSAGE_TYPES`), and :func:`to_ros_dict` turns
+any message into plain nested dicts, lists and arrays keyed by the ROS field
+names, which is all a middleware adapter needs (the rosbags recorder in
+:mod:`amrdock.runtime.recorder`, an rclpy node). :func:`pose_from_se2` and
+friends build the pose messages from :mod:`amrdock.geometry` poses.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, is_dataclass
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
 
+from amrdock.geometry.se2 import SE2
+from amrdock.geometry.se3 import SE3, quat_from_yaw
+
 __all__ = [
+    "MESSAGE_TYPES",
+    "ROS_MESSAGE_TYPES",
     "ArucoMarkers",
     "CameraInfo",
     "DiagnosticArray",
@@ -40,6 +53,12 @@ __all__ = [
     "Twist",
     "TwistWithCovariance",
     "Vector3",
+    "pose_from_se2",
+    "pose_from_se3",
+    "ros_type_name",
+    "to_ros_dict",
+    "transform_from_se2",
+    "transform_from_se3",
     "xyz_cloud",
 ]
 
@@ -47,6 +66,8 @@ __all__ = [
 @dataclass(frozen=True, slots=True)
 class Time:
     """``builtin_interfaces/Time``."""
+
+    ROS_TYPE: ClassVar[str] = "builtin_interfaces/msg/Time"
 
     sec: int = 0
     nanosec: int = 0
@@ -66,12 +87,16 @@ class Time:
 class Header:
     """``std_msgs/Header``."""
 
+    ROS_TYPE: ClassVar[str] = "std_msgs/msg/Header"
+
     stamp: Time = field(default_factory=Time)
     frame_id: str = ""
 
 
 @dataclass(frozen=True, slots=True)
 class Vector3:
+    ROS_TYPE: ClassVar[str] = "geometry_msgs/msg/Vector3"
+
     x: float = 0.0
     y: float = 0.0
     z: float = 0.0
@@ -79,6 +104,8 @@ class Vector3:
 
 @dataclass(frozen=True, slots=True)
 class Point:
+    ROS_TYPE: ClassVar[str] = "geometry_msgs/msg/Point"
+
     x: float = 0.0
     y: float = 0.0
     z: float = 0.0
@@ -87,6 +114,8 @@ class Point:
 @dataclass(frozen=True, slots=True)
 class Quaternion:
     """``geometry_msgs/Quaternion`` (x, y, z, w)."""
+
+    ROS_TYPE: ClassVar[str] = "geometry_msgs/msg/Quaternion"
 
     x: float = 0.0
     y: float = 0.0
@@ -103,12 +132,16 @@ class Quaternion:
 
 @dataclass(frozen=True, slots=True)
 class Pose:
+    ROS_TYPE: ClassVar[str] = "geometry_msgs/msg/Pose"
+
     position: Point = field(default_factory=Point)
     orientation: Quaternion = field(default_factory=Quaternion)
 
 
 @dataclass(frozen=True, slots=True)
 class PoseStamped:
+    ROS_TYPE: ClassVar[str] = "geometry_msgs/msg/PoseStamped"
+
     header: Header = field(default_factory=Header)
     pose: Pose = field(default_factory=Pose)
 
@@ -125,6 +158,8 @@ def _zeros9() -> NDArray[np.float64]:
 class PoseWithCovariance:
     """Pose with row-major 6x6 covariance over (x, y, z, rot x, rot y, rot z)."""
 
+    ROS_TYPE: ClassVar[str] = "geometry_msgs/msg/PoseWithCovariance"
+
     pose: Pose = field(default_factory=Pose)
     covariance: NDArray[np.float64] = field(default_factory=_zeros36)
 
@@ -133,18 +168,24 @@ class PoseWithCovariance:
 class Twist:
     """``geometry_msgs/Twist``: linear (m/s) and angular (rad/s) velocity."""
 
+    ROS_TYPE: ClassVar[str] = "geometry_msgs/msg/Twist"
+
     linear: Vector3 = field(default_factory=Vector3)
     angular: Vector3 = field(default_factory=Vector3)
 
 
 @dataclass(frozen=True, slots=True)
 class TwistWithCovariance:
+    ROS_TYPE: ClassVar[str] = "geometry_msgs/msg/TwistWithCovariance"
+
     twist: Twist = field(default_factory=Twist)
     covariance: NDArray[np.float64] = field(default_factory=_zeros36)
 
 
 @dataclass(frozen=True, slots=True)
 class Transform:
+    ROS_TYPE: ClassVar[str] = "geometry_msgs/msg/Transform"
+
     translation: Vector3 = field(default_factory=Vector3)
     rotation: Quaternion = field(default_factory=Quaternion)
 
@@ -153,6 +194,8 @@ class Transform:
 class TransformStamped:
     """Transform of ``child_frame_id`` expressed in ``header.frame_id``."""
 
+    ROS_TYPE: ClassVar[str] = "geometry_msgs/msg/TransformStamped"
+
     header: Header = field(default_factory=Header)
     child_frame_id: str = ""
     transform: Transform = field(default_factory=Transform)
@@ -160,12 +203,16 @@ class TransformStamped:
 
 @dataclass(frozen=True, slots=True)
 class TFMessage:
+    ROS_TYPE: ClassVar[str] = "tf2_msgs/msg/TFMessage"
+
     transforms: tuple[TransformStamped, ...] = ()
 
 
 @dataclass(frozen=True, slots=True)
 class Odometry:
     """``nav_msgs/Odometry``: pose in ``header.frame_id``, twist in ``child_frame_id``."""
+
+    ROS_TYPE: ClassVar[str] = "nav_msgs/msg/Odometry"
 
     header: Header = field(default_factory=Header)
     child_frame_id: str = ""
@@ -176,6 +223,8 @@ class Odometry:
 @dataclass(frozen=True, slots=True)
 class Imu:
     """``sensor_msgs/Imu``; ``orientation_covariance[0] == -1`` means no orientation."""
+
+    ROS_TYPE: ClassVar[str] = "sensor_msgs/msg/Imu"
 
     header: Header = field(default_factory=Header)
     orientation: Quaternion = field(default_factory=Quaternion)
@@ -194,6 +243,8 @@ class LaserScan:
     frame); ``ranges`` is float32 of shape ``(N,)`` with
     ``N = round((angle_max - angle_min) / angle_increment) + 1``.
     """
+
+    ROS_TYPE: ClassVar[str] = "sensor_msgs/msg/LaserScan"
 
     header: Header
     angle_min: float
@@ -215,6 +266,8 @@ class LaserScan:
 class Image:
     """``sensor_msgs/Image``; ``data`` is ``(height, width, 3)`` uint8 for ``rgb8``."""
 
+    ROS_TYPE: ClassVar[str] = "sensor_msgs/msg/Image"
+
     header: Header
     height: int
     width: int
@@ -227,6 +280,8 @@ class Image:
 @dataclass(frozen=True, slots=True)
 class CameraInfo:
     """``sensor_msgs/CameraInfo`` (plumb_bob); ``k`` (9,), ``p`` (12,) row-major."""
+
+    ROS_TYPE: ClassVar[str] = "sensor_msgs/msg/CameraInfo"
 
     header: Header
     height: int
@@ -244,6 +299,8 @@ class CameraInfo:
 class PointField:
     """``sensor_msgs/PointField``; datatype 7 is FLOAT32."""
 
+    ROS_TYPE: ClassVar[str] = "sensor_msgs/msg/PointField"
+
     name: str
     offset: int
     datatype: int
@@ -260,6 +317,8 @@ class PointCloud2:
     ``data`` is the packed little-endian byte buffer as uint8 ``(row_step,)``;
     use :func:`xyz_cloud` to build one and :meth:`xyz` to read x, y, z back.
     """
+
+    ROS_TYPE: ClassVar[str] = "sensor_msgs/msg/PointCloud2"
 
     header: Header
     height: int
@@ -305,6 +364,8 @@ def xyz_cloud(header: Header, points: NDArray[np.floating]) -> PointCloud2:
 
 @dataclass(frozen=True, slots=True)
 class KeyValue:
+    ROS_TYPE: ClassVar[str] = "diagnostic_msgs/msg/KeyValue"
+
     key: str
     value: str
 
@@ -312,6 +373,8 @@ class KeyValue:
 @dataclass(frozen=True, slots=True)
 class DiagnosticStatus:
     """``diagnostic_msgs/DiagnosticStatus``; level 0 OK, 1 WARN, 2 ERROR, 3 STALE."""
+
+    ROS_TYPE: ClassVar[str] = "diagnostic_msgs/msg/DiagnosticStatus"
 
     level: int
     name: str
@@ -322,6 +385,8 @@ class DiagnosticStatus:
 
 @dataclass(frozen=True, slots=True)
 class DiagnosticArray:
+    ROS_TYPE: ClassVar[str] = "diagnostic_msgs/msg/DiagnosticArray"
+
     header: Header
     status: tuple[DiagnosticStatus, ...]
 
@@ -330,6 +395,8 @@ class DiagnosticArray:
 class PoseArray:
     """``geometry_msgs/PoseArray``: poses in ``header.frame_id``."""
 
+    ROS_TYPE: ClassVar[str] = "geometry_msgs/msg/PoseArray"
+
     header: Header
     poses: tuple[Pose, ...] = ()
 
@@ -337,6 +404,8 @@ class PoseArray:
 @dataclass(frozen=True, slots=True)
 class PoseWithCovarianceStamped:
     """``geometry_msgs/PoseWithCovarianceStamped`` (``amcl_pose``)."""
+
+    ROS_TYPE: ClassVar[str] = "geometry_msgs/msg/PoseWithCovarianceStamped"
 
     header: Header
     pose: PoseWithCovariance = field(default_factory=PoseWithCovariance)
@@ -347,6 +416,119 @@ class ArucoMarkers:
     """``ros2_aruco_interfaces/ArucoMarkers``: one pose per id, in ``header.frame_id``
     (the camera optical frame)."""
 
+    ROS_TYPE: ClassVar[str] = "ros2_aruco_interfaces/msg/ArucoMarkers"
+
     header: Header
     marker_ids: tuple[int, ...] = ()
     poses: tuple[Pose, ...] = ()
+
+
+# ------------------------------------------------------------------ ROS names and conversion
+MESSAGE_TYPES: tuple[type, ...] = (
+    Time,
+    Header,
+    Vector3,
+    Point,
+    Quaternion,
+    Pose,
+    PoseStamped,
+    PoseWithCovariance,
+    Twist,
+    TwistWithCovariance,
+    Transform,
+    TransformStamped,
+    TFMessage,
+    Odometry,
+    Imu,
+    LaserScan,
+    Image,
+    CameraInfo,
+    PointField,
+    PointCloud2,
+    KeyValue,
+    DiagnosticStatus,
+    DiagnosticArray,
+    PoseArray,
+    PoseWithCovarianceStamped,
+    ArucoMarkers,
+)
+"""Every message dataclass of this module (each has a ``ROS_TYPE``)."""
+
+
+def ros_type_name(msg: object) -> str:
+    """The ROS type name (``pkg/msg/Name``) of a message dataclass or of an instance of one.
+
+    Raises:
+        TypeError: ``msg`` is not one of this module's message types.
+    """
+    cls = msg if isinstance(msg, type) else type(msg)
+    name = getattr(cls, "ROS_TYPE", None)
+    if not isinstance(name, str) or not is_dataclass(cls):
+        raise TypeError(f"no ROS type for {cls.__name__}")
+    return name
+
+
+ROS_MESSAGE_TYPES: dict[str, type] = {ros_type_name(cls): cls for cls in MESSAGE_TYPES}
+"""ROS type name (``pkg/msg/Name``) -> our dataclass."""
+
+_FIELD_NAMES: dict[type, tuple[str, ...]] = {}
+
+
+def _field_names(cls: type) -> tuple[str, ...]:
+    """Dataclass field names of ``cls`` (``ROS_TYPE`` is a class variable, not a field)."""
+    names = _FIELD_NAMES.get(cls)
+    if names is None:
+        names = _FIELD_NAMES[cls] = tuple(f.name for f in fields(cls))
+    return names
+
+
+def _ros_value(value: object) -> object:
+    if isinstance(value, np.ndarray):
+        return value
+    if isinstance(value, tuple | list):
+        return [_ros_value(v) for v in value]
+    if is_dataclass(value) and not isinstance(value, type):
+        return to_ros_dict(value)
+    return value
+
+
+def to_ros_dict(msg: object) -> dict[str, Any]:
+    """The fields of a message as plain nested data, named as in its ROS type.
+
+    Nested messages become dicts, tuples become lists, numpy arrays are passed
+    through as they are (not copied; do not mutate them), scalars and strings
+    are unchanged. Fields the ROS type has and we lack (``CameraInfo.roi``) are
+    absent: consumers fill in the ROS defaults. The recorder builds rosbags
+    messages from this, the ``ros2/`` adapter can build rclpy ones.
+
+    Raises:
+        TypeError: ``msg`` is not an instance of one of this module's message types.
+    """
+    ros_type_name(msg)
+    if isinstance(msg, type):
+        raise TypeError(f"expected a message instance, got the class {msg.__name__}")
+    return {name: _ros_value(getattr(msg, name)) for name in _field_names(type(msg))}
+
+
+# ------------------------------------------------------------------ poses from geometry
+def pose_from_se2(p: SE2) -> Pose:
+    """``geometry_msgs/Pose`` of a planar pose (``z = 0``, rotation about z by ``p.yaw``);
+    the frame is that of ``p``'s parent."""
+    return Pose(Point(p.x, p.y, 0.0), Quaternion.from_array(quat_from_yaw(p.yaw)))
+
+
+def pose_from_se3(p: SE3) -> Pose:
+    """``geometry_msgs/Pose`` of a 3D pose (frame: ``p``'s parent)."""
+    t = p.translation
+    return Pose(Point(float(t[0]), float(t[1]), float(t[2])), Quaternion.from_array(p.quat))
+
+
+def transform_from_se2(p: SE2) -> Transform:
+    """``geometry_msgs/Transform`` of a planar pose (child in parent, ``z = 0``)."""
+    return Transform(Vector3(p.x, p.y, 0.0), Quaternion.from_array(quat_from_yaw(p.yaw)))
+
+
+def transform_from_se3(p: SE3) -> Transform:
+    """``geometry_msgs/Transform`` of a 3D pose (child in parent)."""
+    t = p.translation
+    return Transform(Vector3(float(t[0]), float(t[1]), float(t[2])), Quaternion.from_array(p.quat))

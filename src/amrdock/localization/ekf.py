@@ -33,22 +33,19 @@ import numpy as np
 from numpy.typing import NDArray
 
 from amrdock.geometry.se2 import SE2, wrap_angle
-from amrdock.geometry.se3 import quat_from_yaw
 from amrdock.localization.params import EkfParams
 from amrdock.messages import (
     Header,
     Imu,
     Odometry,
-    Point,
-    Pose,
     PoseWithCovariance,
-    Quaternion,
     Time,
-    Transform,
     TransformStamped,
     Twist,
     TwistWithCovariance,
     Vector3,
+    pose_from_se2,
+    transform_from_se2,
 )
 
 __all__ = ["EkfStats", "OdomEkf"]
@@ -243,7 +240,6 @@ class OdomEkf:
     def odometry_message(self) -> Odometry:
         """``odom``: pose in ``odom_frame``, twist in ``base_link_frame``, with covariances."""
         p = self.params
-        q = quat_from_yaw(float(self.x[2]))
         pc = np.zeros((6, 6))
         tc = np.zeros((6, 6))
         for i, a in enumerate(_TWIST_IN_6x6):
@@ -255,7 +251,7 @@ class OdomEkf:
             header=Header(stamp, p.odom_frame),
             child_frame_id=p.base_link_frame,
             pose=PoseWithCovariance(
-                Pose(Point(float(self.x[0]), float(self.x[1]), 0.0), Quaternion.from_array(q)), pc.reshape(-1)
+                pose_from_se2(SE2(float(self.x[0]), float(self.x[1]), float(self.x[2]))), pc.reshape(-1)
             ),
             twist=TwistWithCovariance(
                 Twist(Vector3(float(self.x[3]), float(self.x[4]), 0.0), Vector3(0.0, 0.0, float(self.x[5]))),
@@ -266,9 +262,8 @@ class OdomEkf:
     def transform_message(self) -> TransformStamped:
         """TF ``odom -> base_footprint`` at :attr:`t_s`."""
         p = self.params
-        q = quat_from_yaw(float(self.x[2]))
         return TransformStamped(
             Header(Time.from_ns(max(0, round(self.t_s * 1e9))), p.odom_frame),
             p.base_link_frame,
-            Transform(Vector3(float(self.x[0]), float(self.x[1]), 0.0), Quaternion.from_array(q)),
+            transform_from_se2(SE2(float(self.x[0]), float(self.x[1]), float(self.x[2]))),
         )

@@ -18,21 +18,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 from amrdock.geometry.se2 import SE2
-from amrdock.geometry.se3 import quat_from_yaw
 from amrdock.localization.errors import LocalizationError
 from amrdock.localization.observation import Observation
 from amrdock.maps.grid import OccupancyGrid
 from amrdock.messages import (
     Header,
-    Point,
-    Pose,
     PoseWithCovariance,
     PoseWithCovarianceStamped,
-    Quaternion,
     Time,
-    Transform,
     TransformStamped,
-    Vector3,
+    pose_from_se2,
+    transform_from_se2,
 )
 
 __all__ = [
@@ -166,10 +162,9 @@ def _stamp(t_s: float) -> Time:
 
 def pose_message(est: PoseEstimate, frame_id: str = "map") -> PoseWithCovarianceStamped:
     """``amcl_pose``: the estimate as ``PoseWithCovarianceStamped`` in ``frame_id``."""
-    q = quat_from_yaw(est.pose.yaw)
-    pose = Pose(Point(est.pose.x, est.pose.y, 0.0), Quaternion.from_array(q))
     return PoseWithCovarianceStamped(
-        Header(_stamp(est.stamp_s), frame_id), PoseWithCovariance(pose, covariance_6x6(est.covariance))
+        Header(_stamp(est.stamp_s), frame_id),
+        PoseWithCovariance(pose_from_se2(est.pose), covariance_6x6(est.covariance)),
     )
 
 
@@ -178,12 +173,8 @@ def transform_message(
 ) -> TransformStamped:
     """TF ``map -> odom`` of the estimate, stamped ``stamp_s + tolerance_s``
     (nav2's ``transform_tolerance`` post-dates it)."""
-    t = est.map_to_odom
-    q = quat_from_yaw(t.yaw)
     return TransformStamped(
-        Header(_stamp(est.stamp_s + tolerance_s), parent),
-        child,
-        Transform(Vector3(t.x, t.y, 0.0), Quaternion.from_array(q)),
+        Header(_stamp(est.stamp_s + tolerance_s), parent), child, transform_from_se2(est.map_to_odom)
     )
 
 

@@ -24,18 +24,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from amrdock.geometry.se2 import SE2
-from amrdock.geometry.se3 import SE3, quat_from_yaw
+from amrdock.geometry.se3 import SE3
 from amrdock.messages import (
     ArucoMarkers,
     CameraInfo,
     Header,
     Image,
-    Point,
-    Pose,
     PoseArray,
     PoseWithCovariance,
     PoseWithCovarianceStamped,
-    Quaternion,
+    pose_from_se2,
+    pose_from_se3,
 )
 from amrdock.perception.camera import PinholeCamera
 from amrdock.perception.dock_pose import DockPoseEstimate
@@ -48,36 +47,26 @@ __all__ = [
     "aruco_markers_msg",
     "dock_pose_msg",
     "dock_poses_msg",
-    "pose3_msg",
     "pose_array_msg",
 ]
 
 FIXED_VARIANCE = 1e-9  # z, roll, pitch of a floor-constrained pose (m^2, rad^2)
 
 
-def pose3_msg(p: SE3) -> Pose:
-    t = p.translation
-    return Pose(Point(float(t[0]), float(t[1]), float(t[2])), Quaternion.from_array(p.quat))
-
-
-def _pose2_msg(p: SE2) -> Pose:
-    return Pose(Point(p.x, p.y, 0.0), Quaternion.from_array(quat_from_yaw(p.yaw)))
-
-
 def aruco_markers_msg(header: Header, marker_poses: Mapping[int, SE3]) -> ArucoMarkers:
     """``ArucoMarkers`` (ids ascending) with poses in ``header.frame_id`` (the optical frame)."""
     ids = sorted(marker_poses)
-    return ArucoMarkers(header, tuple(ids), tuple(pose3_msg(marker_poses[i]) for i in ids))
+    return ArucoMarkers(header, tuple(ids), tuple(pose_from_se3(marker_poses[i]) for i in ids))
 
 
 def pose_array_msg(header: Header, marker_poses: Mapping[int, SE3]) -> PoseArray:
     ids = sorted(marker_poses)
-    return PoseArray(header, tuple(pose3_msg(marker_poses[i]) for i in ids))
+    return PoseArray(header, tuple(pose_from_se3(marker_poses[i]) for i in ids))
 
 
 def dock_poses_msg(header: Header, estimates: tuple[DockPoseEstimate, ...]) -> PoseArray:
     """``dock_poses``: the filtered contact poses in the fixed frame ``header.frame_id``."""
-    return PoseArray(header, tuple(_pose2_msg(e.contact_in_fixed) for e in estimates))
+    return PoseArray(header, tuple(pose_from_se2(e.contact_in_fixed) for e in estimates))
 
 
 def dock_pose_msg(header: Header, estimate: DockPoseEstimate) -> PoseWithCovarianceStamped:
@@ -88,7 +77,7 @@ def dock_pose_msg(header: Header, estimate: DockPoseEstimate) -> PoseWithCovaria
     cov[np.ix_(idx, idx)] = estimate.covariance
     cov[2, 2] = cov[3, 3] = cov[4, 4] = FIXED_VARIANCE
     return PoseWithCovarianceStamped(
-        header, PoseWithCovariance(_pose2_msg(estimate.contact_in_fixed), cov.reshape(-1))
+        header, PoseWithCovariance(pose_from_se2(estimate.contact_in_fixed), cov.reshape(-1))
     )
 
 

@@ -20,7 +20,7 @@ from amrdock.config.scenario import CameraNoise, ImuNoise, LidarNoise, OdomNoise
 from amrdock.description.robot import CameraSpec, LidarSpec
 from amrdock.description.urdf import static_transforms
 from amrdock.geometry.se2 import SE2, wrap_angle
-from amrdock.geometry.se3 import SE3, quat_from_yaw
+from amrdock.geometry.se3 import SE3
 from amrdock.messages import (
     CameraInfo,
     Header,
@@ -28,18 +28,18 @@ from amrdock.messages import (
     Imu,
     LaserScan,
     Odometry,
-    Point,
-    Pose,
     PoseStamped,
     PoseWithCovariance,
     Quaternion,
     TFMessage,
     Time,
-    Transform,
     TransformStamped,
     Twist,
     TwistWithCovariance,
     Vector3,
+    pose_from_se2,
+    pose_from_se3,
+    transform_from_se3,
 )
 from amrdock.runtime.bus import Bus
 from amrdock.sim.simulator import Simulator
@@ -53,28 +53,13 @@ __all__ = [
     "Mannequins",
     "WheelOdometry",
     "camera_info",
-    "pose_msg",
     "publish_static",
 ]
 
 
-def pose_msg(p: SE2) -> Pose:
-    q = quat_from_yaw(p.yaw)
-    return Pose(Point(p.x, p.y, 0.0), Quaternion.from_array(q))
-
-
-def pose3_msg(p: SE3) -> Pose:
-    t = p.translation
-    return Pose(Point(float(t[0]), float(t[1]), float(t[2])), Quaternion.from_array(p.quat))
-
-
 def transform_msg(parent: str, child: str, p: SE3, stamp: Time) -> TransformStamped:
-    t = p.translation
-    return TransformStamped(
-        Header(stamp, parent),
-        child,
-        Transform(Vector3(float(t[0]), float(t[1]), float(t[2])), Quaternion.from_array(p.quat)),
-    )
+    """TF of ``child`` at pose ``p`` in ``parent``."""
+    return TransformStamped(Header(stamp, parent), child, transform_from_se3(p))
 
 
 def publish_static(sim: Simulator, bus: Bus) -> None:
@@ -86,7 +71,9 @@ def publish_static(sim: Simulator, bus: Bus) -> None:
     for dock in sim.scenario.docks:
         topic = f"/ground_truth/dock/{dock.id}/contact"
         bus.advertise(topic, PoseStamped, latched=True)
-        bus.publish(topic, PoseStamped(Header(stamp, "map"), pose_msg(sim.scenario.contact_in_map(dock.id))))
+        bus.publish(
+            topic, PoseStamped(Header(stamp, "map"), pose_from_se2(sim.scenario.contact_in_map(dock.id)))
+        )
 
 
 def se2_exp(vx: float, vy: float, wz: float, t_s: float) -> SE2:
@@ -243,7 +230,7 @@ class CameraSensor:
         self.bus.publish("/camera/camera_info", camera_info(self.spec, stamp))
         self.bus.publish(
             "/ground_truth/camera_pose",
-            PoseStamped(Header(stamp, "map"), pose3_msg(self.sim.camera_optical_in_map())),
+            PoseStamped(Header(stamp, "map"), pose_from_se3(self.sim.camera_optical_in_map())),
         )
 
 
@@ -336,7 +323,7 @@ class WheelOdometry:
         msg = Odometry(
             header=Header(Time.from_ns(now_ns), "odom"),
             child_frame_id="base_footprint",
-            pose=PoseWithCovariance(pose_msg(self.pose), pc.reshape(-1)),
+            pose=PoseWithCovariance(pose_from_se2(self.pose), pc.reshape(-1)),
             twist=TwistWithCovariance(
                 Twist(Vector3(noisy.x / dt, noisy.y / dt, 0.0), Vector3(0.0, 0.0, noisy.yaw / dt)),
                 tc.reshape(-1),
@@ -359,7 +346,7 @@ class GroundTruth:
         msg = Odometry(
             header=Header(Time.from_ns(now_ns), "map"),
             child_frame_id="base_footprint",
-            pose=PoseWithCovariance(pose_msg(self.sim.true_pose())),
+            pose=PoseWithCovariance(pose_from_se2(self.sim.true_pose())),
             twist=TwistWithCovariance(
                 Twist(Vector3(float(tw[0]), float(tw[1]), 0.0), Vector3(0.0, 0.0, float(tw[2])))
             ),
