@@ -52,7 +52,7 @@ def smootherstep(x: F64) -> F64:
 
 
 def saturate_xy(vx: float, vy: float, max_x: float, max_y: float, max_norm: float) -> tuple[float, float]:
-    """Scale ``(vx, vy)`` down, direction kept, to ``|vx| <= max_x``, ``|vy| <= max_y``, ``|v| <= max_norm``."""
+    """Scale ``(vx, vy)`` down, keeping its direction, into the box and the disc ``max_norm``."""
     f = 1.0
     if abs(vx) > max_x:
         f = min(f, max_x / abs(vx))
