@@ -272,7 +272,7 @@ def inflation_cost(
     d = np.asarray(distance_m, dtype=np.float64)
     decay = MAX_NON_OBSTACLE * np.exp(-params.cost_scaling_factor * (d - inscribed_radius_m))
     cost = np.where(d <= params.inflation_radius + 1e-9, np.floor(decay), FREE_SPACE)
-    cost = np.where(d <= inscribed_radius_m, INSCRIBED_INFLATED_OBSTACLE, cost)
+    cost = np.where(d <= inscribed_radius_m + 1e-9, INSCRIBED_INFLATED_OBSTACLE, cost)
     cost = np.where(d == 0.0, LETHAL_OBSTACLE, cost)
     out: NDArray[np.uint8] = cost.astype(np.uint8)
     return out
