@@ -86,6 +86,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("scenario", nargs="?", default=None, help="check this id or file")
 
     _add_bench(sub)
+    _add_ros(sub)
     return ap
 
 
@@ -212,6 +213,48 @@ def _cmd_bench(a: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _add_ros(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    p = sub.add_parser("ros", help="ROS 2 (needs the ROS venv: make ros)")
+    rsub = p.add_subparsers(dest="ros_command", required=True)
+    s = rsub.add_parser("sim", help="the simulator as a ROS 2 robot (/clock, scans, odom, camera, tf)")
+    s.add_argument("--scenario", default="warehouse-v1", help="built-in id or scenario YAML path")
+    s.add_argument("--seed", type=int, default=None)
+    s.add_argument("--start", default=None, help="a start name of the scenario")
+    s.add_argument("--rate", type=float, default=1.0, help="real-time factor (default 1.0)")
+    s.add_argument("--fast", action="store_true", help="as fast as possible")
+    s.add_argument("--no-camera", action="store_true")
+    s.add_argument("--duration", type=float, default=0.0, help="stop after this much sim time (s)")
+    s.add_argument("--no-odom-tf", action="store_true", help="no /tf odom -> base_footprint")
+    s.add_argument("--no-ground-truth", action="store_true", help="no /ground_truth/* topics")
+
+
+def _ros_python() -> Path:
+    """The ROS venv's python: this one if it is the ROS venv, else ``$AMRDOCK_ROS_VENV`` or the
+    checkout's ``.venv-ros`` (rclpy lives only there, never in ``amrdock``)."""
+    here = Path(sys.prefix)
+    if (here / ".amrdock_ros").exists():
+        return Path(sys.executable)
+    root = Path(__file__).resolve().parents[2]
+    venv = Path(os.environ.get("AMRDOCK_ROS_VENV", root / ".venv-ros"))
+    py = venv / "bin" / "python"
+    if not (py.exists() and (venv / ".amrdock_ros").exists()):
+        raise AmrdockError(f"no ROS 2 venv at {venv}: run `make ros` in {root} (or set AMRDOCK_ROS_VENV)")
+    return py
+
+
+def _cmd_ros(a: argparse.Namespace) -> int:
+    py = _ros_python()
+    argv = [str(py), "-m", "amrdock_ros.sim_node", "--scenario", a.scenario, "--rate", str(a.rate)]
+    argv += ["--duration", str(a.duration)]
+    argv += [] if a.seed is None else ["--seed", str(a.seed)]
+    argv += [] if a.start is None else ["--start", a.start]
+    flags = {"--fast": a.fast, "--no-camera": a.no_camera, "--no-odom-tf": a.no_odom_tf}
+    flags["--no-ground-truth"] = a.no_ground_truth
+    argv += [f for f, on in flags.items() if on]
+    sys.stdout.flush()
+    os.execv(argv[0], argv)  # the ROS venv's python re-executes itself (its .pth) anyway
+
+
 COMMANDS = {
     "demo": _cmd_demo,
     "map": _cmd_map,
@@ -219,6 +262,7 @@ COMMANDS = {
     "scenario": _cmd_scenario,
     "bench": _cmd_bench,
     "localize": _cmd_localize,
+    "ros": _cmd_ros,
 }
 
 

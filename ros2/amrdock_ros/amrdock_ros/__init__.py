@@ -1,0 +1,1 @@
+"""ROS 2 adapters over the amrdock stack (rclpy lives here, never in ``amrdock``)."""
