@@ -10,20 +10,11 @@ import pytest
 from amrdock import messages as m
 from amrdock.config.scenario import Scenario
 from amrdock.description import RobotDescription
+from amrdock.eval.stackrun import publish_initial_pose, start_stack_run
 from amrdock.geometry import SE2, SE3
-from amrdock.localization import default_registry
-from amrdock.perception.docks import dock_database_from_scenario
-from amrdock.runtime.nodes import (
-    DockPerceptionBusNode,
-    EkfNode,
-    LocalizerNode,
-    ObservationSource,
-    ScanMergerNode,
-)
 from amrdock.runtime.recorder import bag_typestore, to_ros
-from amrdock.sim.mapping import world_map
-from amrdock.sim.session import make_session
 from amrdock.sim.simulator import SimOptions
+from amrdock.stack.config import StackConfig
 
 
 @pytest.mark.parametrize("cls", m.MESSAGE_TYPES, ids=lambda c: c.__name__)
@@ -76,23 +67,16 @@ def test_pose_helpers_match_the_geometry() -> None:
 def test_every_message_on_the_bus_has_a_ros_type_and_converts(
     room: Scenario, robot: RobotDescription
 ) -> None:
-    session = make_session(room, seed=1, options=SimOptions(camera=True, start="center"))
-    bus, sched = session.bus, session.scheduler
+    run = start_stack_run(room, StackConfig(), seed=1, options=SimOptions(camera=True, start="center"))
+    bus, sched = run.session.bus, run.session.scheduler
     seen: dict[str, object] = {}
     for topic, latched in bus.latched().items():
-        for msg in latched if isinstance(latched, list) else [latched]:
+        for msg in latched:
             seen.setdefault(topic, msg)
     bus.tap(lambda topic, msg, _now_ns: seen.setdefault(topic, msg))
-    merger = ScanMergerNode(bus, robot)
-    ekf = EkfNode(bus)
-    grid = world_map(session.sim.world, room.world.size)
-    loc = default_registry().create("scan_matcher", grid, None, np.random.default_rng(1))
-    LocalizerNode(bus, loc, ekf.ekf, source=ObservationSource.CLOUD).set_initial_pose(session.sim.true_pose())
-    _, dock_type = dock_database_from_scenario(room).dock(room.docks[0].id)
-    DockPerceptionBusNode(bus, dock_type, robot, ekf.ekf)
-    sched.add(ekf, period_ns=ekf.period_ns)
-    sched.add(merger, period_ns=merger.period_ns, offset_ns=merger.period_ns // 2)
+    publish_initial_pose(bus, run.stack, room.start_pose("center"), std_xy_m=0.05, std_yaw_rad=0.02)
     sched.run_for(1.0)
+    run.close()
 
     topics = bus.topics
     for info in topics.values():

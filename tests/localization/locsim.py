@@ -1,18 +1,22 @@
-"""Test helper: drive a scenario route in the real MuJoCo sim with localizers attached."""
+"""Test helper: drive a scenario route in the real MuJoCo sim with whole stacks attached."""
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping, Sequence
 
+import numpy as np
+
 from amrdock.config.scenario import Scenario
-from amrdock.eval.bench_localization import LocalizationHarness, lidar_plane_map
+from amrdock.eval.bench_localization import lidar_plane_map
+from amrdock.eval.localization_run import LocalizationResult, run_localization, variant_config
+from amrdock.eval.stackrun import StackRun
 from amrdock.geometry.se2 import SE2
-from amrdock.localization import EkfParams, Localizer
+from amrdock.localization import AmclParams, NeoLocalizationParams
 from amrdock.maps.grid import OccupancyGrid
-from amrdock.sim.driver import RouteDriver
 from amrdock.sim.session import make_session
 from amrdock.sim.simulator import SimOptions
+from amrdock.stack.config import StackConfig
 
 
 def route_start(points: Sequence[Sequence[float]]) -> SE2:
@@ -28,32 +32,48 @@ def scenario_map(scenario: Scenario, seed: int = 0) -> OccupancyGrid:
         session.close()
 
 
+def config(
+    variant: str, *, amcl: AmclParams | None = None, neo: NeoLocalizationParams | None = None
+) -> StackConfig:
+    """The benchmark variant's stack configuration on the given localizer parameters."""
+    base = StackConfig(amcl=amcl or AmclParams(), neo_localization2_node=neo or NeoLocalizationParams())
+    return variant_config(variant, base)
+
+
 def run(
     scenario: Scenario,
     waypoints: Sequence[Sequence[float]],
-    localizers: Mapping[str, Localizer],
+    configs: Mapping[str, StackConfig],
     *,
     start: SE2,
+    grid: OccupancyGrid,
     seed: int = 0,
+    rng_seed: int = 0,
+    initial_pose: SE2 | None = None,
+    init_std_m: float = 0.1,
+    init_std_deg: float = 3.0,
     speed_mps: float = 0.8,
     max_time_s: float = 60.0,
     warmup_s: float = 0.0,
-    on_tick: Callable[[LocalizationHarness, float], None] | None = None,
-) -> LocalizationHarness:
-    """Drive ``waypoints`` from ``start`` with the scripted follower; every localizer gets the
-    merged cloud (``B``/``D`` style) or scan per its harness source key (name prefix)."""
-    session = make_session(scenario, seed=seed, options=SimOptions(camera=False, start_pose=start))
-    try:
-        h = LocalizationHarness(
-            session.sim, session.bus, localizers, ekf_params=EkfParams(), score_from_s=warmup_s
-        )
-        session.scheduler.add(h, period_ns=h.period_ns, offset_ns=h.period_ns)
-        driver = RouteDriver(session.sim, session.bus, [tuple(p) for p in waypoints], speed_mps=speed_mps)
-        session.scheduler.add(driver, period_ns=driver.period_ns)
-        while not driver.done and session.scheduler.now_ns * 1e-9 < max_time_s:
-            session.scheduler.run_for(0.2)
-            if on_tick is not None:
-                on_tick(h, session.scheduler.now_ns * 1e-9)
-        return h
-    finally:
-        session.close()
+    prepare: Callable[[StackRun], None] | None = None,
+    on_tick: Callable[[LocalizationResult, float], None] | None = None,
+) -> LocalizationResult:
+    """Drive ``waypoints`` from ``start`` with the scripted follower; every stack is scored.
+    Each stack's localizer draws from ``default_rng(rng_seed)``."""
+    return run_localization(
+        scenario,
+        configs,
+        start=start,
+        waypoints=[(float(p[0]), float(p[1])) for p in waypoints],
+        seed=seed,
+        grid=grid,
+        rngs={name: np.random.default_rng(rng_seed) for name in configs},
+        initial_pose=initial_pose,
+        init_std_m=init_std_m,
+        init_std_deg=init_std_deg,
+        speed_mps=speed_mps,
+        warmup_s=warmup_s,
+        max_time_s=max_time_s,
+        prepare=prepare,
+        on_tick=on_tick,
+    )

@@ -7,7 +7,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from locsim import route_start, run, scenario_map
+from locsim import config, route_start, run, scenario_map
 
 from amrdock.config.scenario import Scenario
 from amrdock.errors import AmrdockError
@@ -22,8 +22,14 @@ def room_map(room: Scenario):
 
 
 def final_error(h, name: str) -> tuple[float, float]:
-    s = h.samples[name]
+    s = h.samples[name].pose
     return s.pos_err_cm[-1], abs(s.yaw_err_deg[-1])
+
+
+def amcl_of(run) -> Amcl:
+    loc = run.stack.localizer.localizer
+    assert isinstance(loc, Amcl)
+    return loc
 
 
 @pytest.mark.parametrize(
@@ -36,10 +42,17 @@ def test_converges_from_half_a_metre_and_15_degrees(
     start = route_start(pts)
     wrong = start * SE2(0.35, -0.35, math.radians(15.0))  # 0.49 m and 15 deg off
     assert math.hypot(wrong.x - start.x, wrong.y - start.y) > 0.49
-    amcl = Amcl(room_map, params, np.random.default_rng(0))
-    amcl.set_initial_pose(wrong, np.diag([0.5**2, 0.5**2, math.radians(15.0) ** 2]))
-    h = run(room, pts[1:], {"A_amcl_scan": amcl}, start=start)
-    s = h.samples["A_amcl_scan"]
+    h = run(
+        room,
+        pts[1:],
+        {"A_amcl_scan": config("A_amcl_scan", amcl=params)},
+        start=start,
+        grid=room_map,
+        initial_pose=wrong,  # given as /initialpose, as a user would
+        init_std_m=0.5,
+        init_std_deg=15.0,
+    )
+    s = h.samples["A_amcl_scan"].pose
     pos, yaw = final_error(h, "A_amcl_scan")
     assert pos < 5.0 and yaw < 1.5
     # and it stayed converged over the second half of the loop (the thesis's alpha4 = 0.2
@@ -49,12 +62,25 @@ def test_converges_from_half_a_metre_and_15_degrees(
 
 def test_global_initialization_finds_the_kidnapped_robot(room: Scenario, room_map) -> None:
     pts = room.routes["loop"]
-    amcl = Amcl(room_map, AmclParams(), np.random.default_rng(0))
-    amcl.global_initialize()
-    assert amcl.particles.shape[0] == 2000
-    spread = np.ptp(amcl.particles[:, :2], axis=0)
-    assert spread[0] > 8.0 and spread[1] > 6.0  # uniform over the room's free space
-    h = run(room, pts[1:], {"A_amcl_scan": amcl}, start=route_start(pts))
+    found: list[Amcl] = []
+
+    def kidnap(r) -> None:
+        amcl = amcl_of(r)
+        amcl.global_initialize()
+        assert amcl.particles.shape[0] == 2000
+        spread = np.ptp(amcl.particles[:, :2], axis=0)
+        assert spread[0] > 8.0 and spread[1] > 6.0  # uniform over the room's free space
+        found.append(amcl)
+
+    h = run(
+        room,
+        pts[1:],
+        {"A_amcl_scan": config("A_amcl_scan")},
+        start=route_start(pts),
+        grid=room_map,
+        prepare=kidnap,
+    )
+    amcl = found[0]
     pos, yaw = final_error(h, "A_amcl_scan")
     assert pos < 8.0 and yaw < 2.0
     assert amcl.last_estimate is not None and amcl.last_estimate.info["clusters"] <= 3
@@ -65,22 +91,22 @@ def test_outputs_are_deterministic_per_seed(room: Scenario, room_map) -> None:
 
     def trace(seed: int) -> list[tuple[float, ...]]:
         out: list[tuple[float, ...]] = []
-        amcl = Amcl(room_map, AmclParams(), np.random.default_rng(seed))
-        amcl.set_initial_pose(route_start(pts), None)
 
         def grab(h, _t: float) -> None:
-            e = amcl.last_estimate
+            e = amcl_of(h.run).last_estimate
             if e is not None:
                 out.append((e.stamp_s, e.pose.x, e.pose.y, e.pose.yaw, *e.covariance.ravel()))
 
         run(
             room,
             pts[1:],
-            {"A_amcl_scan": amcl},
+            {"A_amcl_scan": config("A_amcl_scan")},
             start=route_start(pts),
+            grid=room_map,
             on_tick=grab,
             max_time_s=8.0,
             seed=seed,
+            rng_seed=seed,
         )
         return out
 

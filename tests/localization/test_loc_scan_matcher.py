@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from locsim import run, scenario_map
+from locsim import config, run, scenario_map
 
 from amrdock.config.scenario import Scenario
 from amrdock.geometry.se2 import SE2
@@ -247,25 +247,33 @@ def warehouse_map(warehouse: Scenario):
 
 def test_featureless_wall_gives_1d_mode_in_the_simulation(warehouse: Scenario, warehouse_map) -> None:
     start = SE2(21.0, 23.2, math.pi)  # in the corridor along the north wall, heading west
-    sm = ScanMatcher(warehouse_map, NeoLocalizationParams(), np.random.default_rng(0))
-    sm.set_initial_pose(start, np.diag([0.02**2, 0.02**2, 0.01**2]))
     modes: list[ConstraintMode] = []
     covs: list[np.ndarray] = []
 
     def grab(h, t: float) -> None:
-        e = sm.last_estimate
+        e = h.run.stack.localizer.localizer.last_estimate
         if e is not None and 7.0 < e.pose.x < 18.0:
             modes.append(e.mode)
             covs.append(e.covariance)
 
-    h = run(warehouse, [(12.0, 23.2)], {"D_scan_matcher": sm}, start=start, speed_mps=1.0, on_tick=grab)
+    h = run(
+        warehouse,
+        [(12.0, 23.2)],
+        {"D_scan_matcher": config("D_scan_matcher")},
+        start=start,
+        grid=warehouse_map,
+        init_std_m=0.02,
+        init_std_deg=math.degrees(0.01),
+        speed_mps=1.0,
+        on_tick=grab,
+    )
     assert len(modes) > 20
     one_d = sum(m in (ConstraintMode.ONE_D, ConstraintMode.ONE_D_YAW) for m in modes) / len(modes)
     assert one_d > 0.9
     # along the wall (x) the covariance is much larger than across it (y)
     # along the wall (x) the covariance is much larger than across it (y)
     assert np.median([c[0, 0] / c[1, 1] for c in covs]) > 10.0
-    s = h.samples["D_scan_matcher"]
+    s = h.samples["D_scan_matcher"].pose
     assert np.percentile(s.pos_err_cm, 95) < 2.0 and np.percentile(np.abs(s.yaw_err_deg), 95) < 0.5
 
 
@@ -273,23 +281,25 @@ def test_outputs_are_deterministic_per_seed(warehouse: Scenario, warehouse_map) 
     start = SE2(30.0, 12.0, 0.3)
 
     def trace(seed: int) -> list[tuple[float, ...]]:
-        sm = ScanMatcher(warehouse_map, NeoLocalizationParams(), np.random.default_rng(seed))
-        sm.set_initial_pose(start, None)  # maximum seed spread: the rng matters
         out: list[tuple[float, ...]] = []
 
         def grab(h, t: float) -> None:
-            e = sm.last_estimate
+            e = h.run.stack.localizer.localizer.last_estimate
             if e is not None:
                 out.append((e.stamp_s, e.pose.x, e.pose.y, e.pose.yaw, *e.covariance.ravel()))
 
         run(
             warehouse,
             [(31.0, 12.3)],
-            {"D_scan_matcher": sm},
+            {"D_scan_matcher": config("D_scan_matcher")},
             start=start,
+            grid=warehouse_map,
+            init_std_m=0.0,  # no covariance in /initialpose: the localizer's default (maximum) spread
+            init_std_deg=0.0,
             on_tick=grab,
             max_time_s=3.0,
             seed=seed,
+            rng_seed=seed,
         )
         return out
 

@@ -7,19 +7,18 @@ import math
 import numpy as np
 
 from amrdock.config.scenario import Scenario
+from amrdock.eval.stackrun import start_stack_run
 from amrdock.geometry import SE2
 from amrdock.messages import DiagnosticArray, LaserScan, PointCloud2
-from amrdock.runtime.nodes import ScanMergerNode
 from amrdock.sim.mapping import world_map
-from amrdock.sim.session import make_session
 from amrdock.sim.simulator import SimOptions
+from amrdock.stack.config import StackConfig
 
 
 def test_merged_scan_matches_the_map_all_around(room: Scenario, robot) -> None:
     pose = SE2(5.0, 3.0, math.radians(30.0))
-    session = make_session(room, options=SimOptions(camera=False, start_pose=pose))
-    node = ScanMergerNode(session.bus, robot)
-    session.scheduler.add(node, period_ns=node.period_ns, offset_ns=node.period_ns // 2)
+    run = start_stack_run(room, StackConfig(), seed=0, options=SimOptions(camera=False, start_pose=pose))
+    session = run.session
     scans: list[LaserScan] = []
     clouds: list[PointCloud2] = []
     diags: list[DiagnosticArray] = []

@@ -61,31 +61,19 @@ from numpy.typing import NDArray
 
 from amrdock.config.scenario import Scenario
 from amrdock.errors import ConfigError
+from amrdock.eval.localization_run import run_localization, variant_config
 from amrdock.eval.stats import distribution
-from amrdock.geometry.se2 import SE2, wrap_angle
+from amrdock.geometry.se2 import SE2
 from amrdock.localization import (
-    Amcl,
     AmclParams,
-    EkfParams,
-    Localizer,
-    NeoLocalizationParams,
-    Observation,
-    OdomEkf,
-    ScanMatcher,
-    beams_from_cloud,
-    beams_from_scan,
     load_localization_params,
 )
-from amrdock.localization.params import TUNED_AMCL_ALPHAS, TUNED_AMCL_SENSOR_MODEL, tuned_amcl_params
+from amrdock.localization.params import tuned_amcl_params
 from amrdock.maps.grid import OccupancyGrid
-from amrdock.messages import LaserScan
-from amrdock.runtime.bus import Bus
-from amrdock.runtime.nodes import feed_ekf
-from amrdock.scan.merge import MergerParams, ScanMerger
-from amrdock.sim.driver import RouteDriver
 from amrdock.sim.mapping import world_map
 from amrdock.sim.session import make_session
 from amrdock.sim.simulator import SimOptions, Simulator
+from amrdock.stack.config import StackConfig
 
 __all__ = [
     "ABLATION_VARIANTS",
@@ -95,7 +83,6 @@ __all__ = [
     "TUNED_VARIANTS",
     "VARIANTS",
     "WEAK_VARIANTS",
-    "LocalizationHarness",
     "check_localization_rows",
     "describe_localization_unit",
     "lidar_plane_map",
@@ -156,111 +143,6 @@ def _nees(err: F64, cov: F64) -> float:
         return math.inf
 
 
-class LocalizationHarness:
-    """Scheduler component: EKF + merger + the localizers under test, with ground-truth scoring.
-
-    Subscribes to the sensors on ``bus``; every ``period_ns`` it merges the
-    latest scans (deskewed to now with the EKF twist), feeds every localizer
-    and scores them against ``sim.true_pose()`` (from ``score_from_s`` on).
-    """
-
-    def __init__(
-        self,
-        sim: Simulator,
-        bus: Bus,
-        localizers: Mapping[str, Localizer],
-        *,
-        ekf_params: EkfParams,
-        score_from_s: float,
-        period_ns: int = 40_000_000,
-    ) -> None:
-        self.name = "localization_harness"
-        self.sim = sim
-        self.period_ns = period_ns
-        self.ekf = OdomEkf(ekf_params, start_s=sim.now_ns * 1e-9)
-        robot = sim.robot
-        self.mounts = {lidar.name: lidar.mount for lidar in robot.lidars}
-        self.merger_params = MergerParams(deskew=True)
-        self.merger = ScanMerger(self.merger_params, self.mounts, footprint=robot.footprint())
-        self.localizers = dict(localizers)
-        self.samples = {name: _Samples() for name in self.localizers}
-        self.score_from_s = score_from_s
-        self._scans: dict[str, LaserScan] = {}
-        feed_ekf(bus, self.ekf, ekf_params)
-        for lidar in robot.lidars:
-            bus.subscribe(f"/{lidar.name}/scan", self._on_scan)
-
-    def _on_scan(self, msg: object) -> None:
-        assert isinstance(msg, LaserScan)
-        self._scans[msg.header.frame_id] = msg
-
-    def observations(self, now_s: float) -> dict[str, Observation]:
-        """The variants' observations of the current merge (keys ``scan``, ``cloud``, ``both``)."""
-        tw = self.ekf.twist
-        merged = self.merger.merge(list(self._scans.values()), now_s=now_s, motion=(tw[0], tw[1], tw[2]))
-        mp = self.merger_params
-        scan = beams_from_scan(merged.scan, SE2(mp.virtual_x_m, mp.virtual_y_m, mp.virtual_yaw_rad))
-        cloud = beams_from_cloud(
-            merged.cloud,
-            range_min=mp.range_min_m,
-            range_max=mp.range_max_m,
-            cloud_in_base=SE2(mp.virtual_x_m, mp.virtual_y_m, mp.virtual_yaw_rad),
-            min_height_m=mp.min_height_m,
-            max_height_m=mp.max_height_m,
-        )
-        return {
-            "scan": Observation(now_s, (scan,)),
-            "cloud": Observation(now_s, (cloud,)),
-            "both": Observation(now_s, (scan, cloud)),
-        }
-
-    def tick(self, now_ns: int) -> None:
-        now_s = now_ns * 1e-9
-        if not self._scans:
-            return
-        self.ekf.predict(now_s)
-        odom = self.ekf.pose
-        obs = self.observations(now_s)
-        truth = self.sim.true_pose()
-        scoring = now_s >= self.score_from_s
-        for name, loc in self.localizers.items():
-            t0 = time.perf_counter()
-            est = loc.update(obs[_SOURCE[name]], odom)
-            dt_ms = (time.perf_counter() - t0) * 1e3
-            smp = self.samples[name]
-            if est is not None and scoring:
-                smp.update_ms.append(dt_ms)
-                c = est.covariance
-                smp.cov_xx.append(float(c[0, 0]))
-                smp.cov_yy.append(float(c[1, 1]))
-                smp.cov_yawyaw.append(float(c[2, 2]))
-                e = np.array(
-                    [est.pose.x - truth.x, est.pose.y - truth.y, wrap_angle(est.pose.yaw - truth.yaw)]
-                )
-                smp.nees.append(_nees(e, c))
-                smp.modes[est.mode.value] = smp.modes.get(est.mode.value, 0) + 1
-                if "particles" in est.info:
-                    smp.particles.append(float(est.info["particles"]))
-            if scoring:
-                pose = loc.map_to_odom * odom
-                smp.pos_err_cm.append(100.0 * math.hypot(pose.x - truth.x, pose.y - truth.y))
-                smp.yaw_err_deg.append(math.degrees(wrap_angle(pose.yaw - truth.yaw)))
-
-
-_SOURCE = {
-    "A_amcl_scan": "scan",
-    "B_amcl_cloud": "cloud",
-    "C_amcl_both": "both",
-    "D_scan_matcher": "cloud",
-    "D_scan_matcher_weak": "cloud",
-    "A_amcl_scan_tuned": "scan",
-    "B_amcl_cloud_tuned": "cloud",
-    "C_amcl_both_tuned": "both",
-    "A_amcl_scan_alphas": "scan",
-    "A_amcl_scan_model": "scan",
-}
-
-
 def lidar_plane_map(sim: Simulator, *, resolution_m: float = 0.05) -> OccupancyGrid:
     """Ground-truth map of what the lidars see: static geometry crossing the lidars' plane
     (+-1 cm), at ``resolution_m`` (the default band of ``world_map`` would also include
@@ -285,38 +167,6 @@ def _route_start(sc: Scenario, route: str, static_start: str | None) -> tuple[SE
     return SE2(pts[0][0], pts[0][1], heading), [(float(x), float(y)) for x, y in pts[1:]]
 
 
-def _make_localizers(
-    *,
-    variants: Sequence[str],
-    grid: OccupancyGrid,
-    params: Mapping[str, Any],
-    start: SE2,
-    init_cov: F64,
-    seed: int,
-) -> dict[str, Localizer]:
-    out: dict[str, Localizer] = {}
-    streams = np.random.SeedSequence(seed).spawn(len(ALL_VARIANTS))
-    amcl_p: AmclParams = params["amcl"]
-    amcl_by_suffix = {
-        "tuned": tuned_amcl_params(amcl_p),
-        "alphas": replace(amcl_p, **TUNED_AMCL_ALPHAS),
-        "model": replace(amcl_p, **TUNED_AMCL_SENSOR_MODEL),
-    }
-    neo_p: NeoLocalizationParams = params["neo_localization2_node"]
-    for v in variants:
-        rng = np.random.default_rng(streams[ALL_VARIANTS.index(v)])
-        loc: Localizer
-        if v == "D_scan_matcher":
-            loc = ScanMatcher(grid, neo_p, rng)
-        elif v == "D_scan_matcher_weak":
-            loc = ScanMatcher(grid, replace(neo_p, weak_constraints=True), rng)
-        else:
-            loc = Amcl(grid, amcl_by_suffix.get(v.rsplit("_", 1)[1], amcl_p), rng)
-        loc.set_initial_pose(start, init_cov)
-        out[v] = loc
-    return out
-
-
 def run_localization_trial(
     scenario: Scenario,
     route: str,
@@ -334,37 +184,51 @@ def run_localization_trial(
     init_std_deg: float = 3.0,
     grid: OccupancyGrid | None = None,
 ) -> tuple[dict[str, _Samples], float]:
-    """One simulated run of ``route`` with all ``variants``; returns their samples and the path (m)."""
+    """One simulated run of ``route`` with all ``variants``; returns their samples and the path (m).
+
+    Each variant is a whole stack (:func:`~amrdock.eval.localization_run.variant_config`
+    of the base configuration made of ``params``), hosted beside the others on the
+    same sensors; its localizer's randomness is the variant's own child of ``seed``.
+    """
     params = dict(params) if params is not None else load_localization_params(None)
     start, waypoints = _route_start(scenario, route, static_start)
-    session = make_session(scenario, seed=seed, options=SimOptions(camera=False, start_pose=start))
-    try:
-        if grid is None:
-            grid = lidar_plane_map(session.sim)
-        init_cov = np.diag([init_std_m**2, init_std_m**2, math.radians(init_std_deg) ** 2])
-        locs = _make_localizers(
-            variants=variants, grid=grid, params=params, start=start, init_cov=init_cov, seed=seed
+    base = StackConfig(
+        amcl=params["amcl"],
+        neo_localization2_node=params["neo_localization2_node"],
+        ekf_filter_node=params["ekf_filter_node"],
+    )
+    streams = np.random.SeedSequence(seed).spawn(len(ALL_VARIANTS))
+    res = run_localization(
+        scenario,
+        {v: variant_config(v, base) for v in variants},
+        start=start,
+        waypoints=waypoints,
+        seed=seed,
+        grid=grid,
+        rngs={v: np.random.default_rng(streams[ALL_VARIANTS.index(v)]) for v in variants},
+        init_std_m=init_std_m,
+        init_std_deg=init_std_deg,
+        speed_mps=speed_mps,
+        warmup_s=warmup_s,
+        static_s=static_s,
+        score_from_s=score_from_s,
+        max_time_s=max_time_s,
+    )
+    out: dict[str, _Samples] = {}
+    for v, vs in res.samples.items():
+        p = vs.pose
+        out[v] = _Samples(
+            pos_err_cm=p.pos_err_cm,
+            yaw_err_deg=p.yaw_err_deg,
+            cov_xx=p.cov_xx,
+            cov_yy=p.cov_yy,
+            cov_yawyaw=p.cov_yawyaw,
+            nees=p.nees,
+            update_ms=vs.update_ms,
+            modes=vs.modes,
+            particles=vs.particles,
         )
-        harness = LocalizationHarness(
-            session.sim, session.bus, locs, ekf_params=params["ekf_filter_node"], score_from_s=score_from_s
-        )
-        session.scheduler.add(harness, period_ns=harness.period_ns, offset_ns=harness.period_ns)
-        sched = session.scheduler
-        sched.run_for(warmup_s)
-        driver: RouteDriver | None = None
-        if waypoints:
-            driver = RouteDriver(session.sim, session.bus, waypoints, speed_mps=speed_mps)
-            sched.add(driver, period_ns=driver.period_ns)
-            while not driver.done and sched.now_ns * 1e-9 < max_time_s:
-                sched.run_for(0.5)
-            sched.run_for(0.5)
-        else:
-            sched.run_for(static_s)
-        trace = np.asarray(driver.trace) if driver is not None and driver.trace else np.zeros((0, 3))
-        path = float(np.linalg.norm(np.diff(trace[:, :2], axis=0), axis=1).sum()) if len(trace) > 1 else 0.0
-        return harness.samples, path
-    finally:
-        session.close()
+    return out, res.path_m
 
 
 def _row(route: str, variant: str, smp: _Samples, trials: int, path_m: float) -> dict[str, Any]:

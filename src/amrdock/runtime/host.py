@@ -6,8 +6,9 @@ event-driven ones are registered by name, so every node can be listed,
 paused, resumed and removed), and publishes what the node returns, checking it
 against the declared outputs. A stack's TF buffer is fed from its ``/tf``
 topics before any node sees the same message. Wall time per node call is
-kept in :attr:`BusHost.call_ms` (the ``compute`` figures; the nodes
-themselves read no clock).
+kept in :attr:`BusHost.call_ms`, with the topics each call published in
+:attr:`BusHost.call_out` (the ``compute`` figures; the nodes themselves read
+no clock).
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ class _Ticker:
     def tick(self, now_ns: int) -> None:
         t0 = time.perf_counter()
         out = self._node.on_tick(now_ns)
-        self._host._account(self.name, t0)
+        self._host._account(self.name, t0, out)
         self._host._publish(self._node, out, self._remap, self.name)
 
 
@@ -50,6 +51,7 @@ class BusHost:
     def __init__(self, bus: Bus, scheduler: Scheduler) -> None:
         self.bus, self.scheduler = bus, scheduler
         self.call_ms: dict[str, list[float]] = {}
+        self.call_out: dict[str, list[tuple[str, ...]]] = {}
         self._subs: dict[str, list[tuple[str, Callable[[object], None]]]] = {}
         self._nodes: dict[str, Node] = {}
 
@@ -88,6 +90,7 @@ class BusHost:
             self.scheduler.register(name, period_ns=None)
         self._nodes[name] = node
         self.call_ms[name] = []
+        self.call_out[name] = []
         subs = self._subs.setdefault(name, [])
         for port in spec.inputs:
             cb = self._deliverer(node, name, port.topic, remap)
@@ -113,13 +116,19 @@ class BusHost:
                 return
             t0 = time.perf_counter()
             out = node.on_message(topic, msg, self.bus.now_ns)
-            self._account(name, t0)
+            self._account(name, t0, out)
             self._publish(node, out, remap, name)
 
         return deliver
 
-    def _account(self, name: str, t0: float) -> None:
+    def _account(self, name: str, t0: float, out: Outputs) -> None:
         self.call_ms[name].append((time.perf_counter() - t0) * 1e3)
+        self.call_out[name].append(tuple(t for t, _ in out))
+
+    def update_ms(self, name: str, topic: str) -> list[float]:
+        """Wall times (ms) of the calls of node ``name`` that published ``topic`` (its
+        un-remapped port name), e.g. a localizer's filter updates."""
+        return [ms for ms, out in zip(self.call_ms[name], self.call_out[name], strict=True) if topic in out]
 
     def _publish(self, node: Node, out: Outputs, remap: Callable[[str], str], name: str) -> None:
         spec = node.spec

@@ -26,10 +26,10 @@ from amrdock.stack.nodes.mux import CmdVelMux
 from amrdock.stack.nodes.perception import DockPerceptionStackNode
 from amrdock.stack.tf import TfBuffer
 
-__all__ = ["SENSOR_TOPICS", "Stack", "build_stack"]
+__all__ = ["ROBOT_TOPICS", "Stack", "build_stack"]
 
-# topics that come from the robot (drivers), never namespaced with the stack
-SENSOR_TOPICS = frozenset({"/wheel/odom", "/imu/data", "/camera/image_raw", "/camera/camera_info"})
+# the robot's own topics (its drivers' sensors and its base command), never namespaced with the stack
+ROBOT_TOPICS = frozenset({"/wheel/odom", "/imu/data", "/camera/image_raw", "/camera/camera_info", "/cmd_vel"})
 ROBOT_STATIC_TF = "/tf_static"  # the robot's mounts (robot_state_publisher)
 
 
@@ -37,19 +37,20 @@ ROBOT_STATIC_TF = "/tf_static"  # the robot's mounts (robot_state_publisher)
 class Stack:
     """The robot's software: its nodes in start order and the TF buffer they share.
 
-    ``namespace`` prefixes every stack topic except the sensors' (ROS remapping),
-    so several stacks can run side by side on one robot's data.
+    ``namespace`` prefixes every stack topic except the robot's (its sensors and
+    ``/cmd_vel``: ROS remapping), so several stacks can run side by side on one
+    robot's data; only the stack whose mux receives commands drives the base.
     """
 
     config: StackConfig
     tf: TfBuffer
     nodes: dict[str, Node]
     namespace: str = ""
-    sensor_topics: frozenset[str] = field(default_factory=frozenset)
+    robot_topics: frozenset[str] = field(default_factory=frozenset)
 
     def topic(self, name: str) -> str:
         """The bus name of the stack topic ``name`` (e.g. ``/cloud`` -> ``/A/cloud``)."""
-        if not self.namespace or name in self.sensor_topics:
+        if not self.namespace or name in self.robot_topics:
             return name
         return self.namespace + name
 
@@ -70,13 +71,14 @@ class Stack:
                 yield t, static
 
     def graph(self) -> tuple[tuple[str, str, tuple[str, ...], tuple[str, ...]], ...]:
-        """``(name, class, input topics, output topics)`` per node: the object graph's shape."""
+        """``(name, class, input ports, output ports)`` per node: the object graph's shape
+        (port names before the namespace is applied)."""
         return tuple(
             (
                 n.spec.name,
                 type(n).__qualname__,
-                tuple(self.topic(p.topic) for p in n.spec.inputs),
-                tuple(self.topic(p.topic) for p in n.spec.outputs),
+                tuple(p.topic for p in n.spec.inputs),
+                tuple(p.topic for p in n.spec.outputs),
             )
             for n in self.nodes.values()
         )
@@ -170,8 +172,10 @@ def build_stack(
         if n.spec.name in by_name:
             raise ConfigError(config.source, n.spec.name, "node names must be unique")
         by_name[n.spec.name] = n
-    sensors = SENSOR_TOPICS | set(lidar_topics) | {config.ekf_filter_node.odom0, config.ekf_filter_node.imu0}
-    return Stack(config, tf, by_name, namespace, frozenset(sensors))
+    robot_topics = (
+        ROBOT_TOPICS | set(lidar_topics) | {config.ekf_filter_node.odom0, config.ekf_filter_node.imu0}
+    )
+    return Stack(config, tf, by_name, namespace, frozenset(robot_topics))
 
 
 def _dock_type(config: StackConfig, docks: DockDatabase) -> DockTypeEntry:

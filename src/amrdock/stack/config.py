@@ -93,18 +93,6 @@ class StackConfig:
         """The same configuration running another localizer."""
         return replace(self, stack=replace(self.stack, localizer=LocalizerKind(kind)))
 
-    def check(self) -> StackConfig:
-        """Rules across sections; returns ``self``. Raises :class:`ConfigError`."""
-        m = self.scan_merger
-        if m.frame_id == "base_footprint" and (m.virtual_x_m, m.virtual_y_m, m.virtual_yaw_rad) != (0, 0, 0):
-            raise ConfigError(
-                self.source,
-                "scan_merger.ros__parameters.frame_id",
-                "must name the virtual laser frame (e.g. virtual_laser) when virtual_x_m, virtual_y_m "
-                "or virtual_yaw_rad is not 0",
-            )
-        return self
-
 
 def load_stack_config(path: str | Path | None = None) -> StackConfig:
     """Load the stack configuration from a ROS 2 parameter file or a built-in id
@@ -123,4 +111,4 @@ def load_stack_config(path: str | Path | None = None) -> StackConfig:
         elif node not in raw:
             raw[node] = {"ros__parameters": dict(extra)}
     sections = ros_params_from_mapping(raw, STACK_SCHEMA, file=file, allow_unknown_nodes=False)
-    return StackConfig(**sections, source=file).check()
+    return StackConfig(**sections, source=file)
