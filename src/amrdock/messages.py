@@ -36,6 +36,7 @@ __all__ = [
     "Imu",
     "KeyValue",
     "LaserScan",
+    "NavPath",
     "Odometry",
     "Point",
     "PointCloud2",
@@ -46,6 +47,7 @@ __all__ = [
     "PoseWithCovariance",
     "PoseWithCovarianceStamped",
     "Quaternion",
+    "SpeedLimit",
     "TFMessage",
     "Time",
     "Transform",
@@ -423,6 +425,29 @@ class ArucoMarkers:
     poses: tuple[Pose, ...] = ()
 
 
+@dataclass(frozen=True, slots=True)
+class NavPath:
+    """``nav_msgs/Path``: a plan, poses in ``header.frame_id`` (named ``NavPath`` so it is not
+    mistaken for a file path)."""
+
+    ROS_TYPE: ClassVar[str] = "nav_msgs/msg/Path"
+
+    header: Header
+    poses: tuple[PoseStamped, ...] = ()
+
+
+@dataclass(frozen=True, slots=True)
+class SpeedLimit:
+    """``nav2_msgs/SpeedLimit``: ``speed_limit`` in percent of the maximum (``percentage``)
+    or in m/s."""
+
+    ROS_TYPE: ClassVar[str] = "nav2_msgs/msg/SpeedLimit"
+
+    header: Header
+    percentage: bool = True
+    speed_limit: float = 100.0
+
+
 # ------------------------------------------------------------------ ROS names and conversion
 MESSAGE_TYPES: tuple[type, ...] = (
     Time,
@@ -451,6 +476,8 @@ MESSAGE_TYPES: tuple[type, ...] = (
     PoseArray,
     PoseWithCovarianceStamped,
     ArucoMarkers,
+    NavPath,
+    SpeedLimit,
 )
 """Every message dataclass of this module (each has a ``ROS_TYPE``)."""
 

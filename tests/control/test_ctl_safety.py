@@ -121,7 +121,8 @@ def test_limit_twist_scales_uniformly_and_is_idempotent() -> None:
     r = ProtectiveField().update(np.array([[2.2, 0.0]]), FAST, 0.0)
     assert r.violated is FieldKind.SLOW
     t = limit_twist(Twist2D(1.2, 0.2, 0.5), r, max_vel_x=1.2, max_vel_y=0.5, max_rot_vel=1.0)
-    assert t.vx_mps == pytest.approx(0.36) and t.vy_mps / t.vx_mps == pytest.approx(0.2 / 1.2)
+    scale = ProtectiveFieldParams().slow_speed_scale
+    assert t.vx_mps == pytest.approx(1.2 * scale) and t.vy_mps / t.vx_mps == pytest.approx(0.2 / 1.2)
     assert limit_twist(t, r, max_vel_x=1.2, max_vel_y=0.5, max_rot_vel=1.0) == t
 
 

@@ -9,7 +9,9 @@ polygon ``(M, 2)``:
   turns, rotated through the braking angle ``wz**2 / (2 * decel_rps2)``
   (plus ``wz * response_time_s``);
 * **slow zone** = footprint inflated by ``slow_margin_m``, swept by
-  ``d_stop + slow_extra_m + v * slow_lookahead_s``.
+  ``d_stop + slow_extra_m + v * slow_lookahead_s`` in the direction of travel and
+  through the same braking angle as the stop zone (a warning field looks ahead
+  along the motion, not around the robot: turning in a doorway must not slow it).
 
 :class:`ProtectiveField` evaluates the merged scan points ``(N, 2)`` (in
 ``base_footprint``) against both zones, vectorized (half-plane tests, a few
@@ -60,13 +62,13 @@ class ProtectiveFieldParams:
 
     footprint: tuple[tuple[float, float], ...] = _RECT
     stop_margin_m: float = field(default=0.05, metadata=rule(ge=0.0))
-    slow_margin_m: float = field(default=0.3, metadata=rule(ge=0.0))
+    slow_margin_m: float = field(default=0.15, metadata=rule(ge=0.0))
     decel_mps2: float = field(default=0.5, metadata=rule(gt=0.0))
     decel_rps2: float = field(default=0.8, metadata=rule(gt=0.0))
     response_time_s: float = field(default=0.12, metadata=rule(ge=0.0))
-    slow_extra_m: float = field(default=0.3, metadata=rule(ge=0.0))
-    slow_lookahead_s: float = field(default=1.0, metadata=rule(ge=0.0))
-    slow_speed_scale: float = field(default=0.3, metadata=rule(ge=0.0, le=1.0))
+    slow_extra_m: float = field(default=0.2, metadata=rule(ge=0.0))
+    slow_lookahead_s: float = field(default=0.5, metadata=rule(ge=0.0))
+    slow_speed_scale: float = field(default=0.5, metadata=rule(ge=0.0, le=1.0))
     clear_time_s: float = field(default=0.5, metadata=rule(ge=0.0))
     min_points: int = field(default=1, metadata=rule(ge=1))
 
@@ -175,7 +177,7 @@ def _supports(params: ProtectiveFieldParams, twist: Twist2D) -> tuple[F64, F64]:
     d_stop = v * p.response_time_s + v * v / (2.0 * p.decel_mps2)
     a_stop = w * p.response_time_s + w * w / (2.0 * p.decel_rps2)
     d_slow = d_stop + p.slow_extra_m + v * p.slow_lookahead_s
-    a_slow = a_stop + w * p.slow_lookahead_s
+    a_slow = a_stop
     return (
         _support(fp, p.stop_margin_m, twist, d_stop, min(a_stop, math.pi)),
         _support(fp, p.slow_margin_m, twist, d_slow, min(a_slow, math.pi)),

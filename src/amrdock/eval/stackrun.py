@@ -9,7 +9,7 @@ covariance; ground truth is read only by the probes.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -84,13 +84,15 @@ def start_stack_run(
     options: SimOptions,
     grid: OccupancyGrid | None = None,
     rngs: Mapping[str, np.random.Generator] | None = None,
+    timer: Callable[[], float] | None = None,
 ) -> StackRun:
     """Build the simulation and host one stack per config.
 
     ``configs``: one config (hosted without a namespace), or name -> config (each
     hosted under ``/<name>``). ``grid``: the map (default: the scenario's lidar-plane
     map at 5 cm, what ``amrdock map export`` writes). ``rngs``: each stack's
-    randomness (default: children of ``seed``).
+    randomness (default: children of ``seed``). ``timer``: a wall clock for the
+    stacks' planner timings (benchmarks).
     """
     session = make_session(scenario, seed=seed, options=options)
     robot = session.sim.robot
@@ -113,6 +115,7 @@ def start_stack_run(
             docks=docks if options.camera else None,
             namespace=f"/{name}" if name else "",
             start_s=session.scheduler.now_ns * 1e-9,
+            timer=timer,
         )
         host.add_stack(stack)
         stacks[name] = stack

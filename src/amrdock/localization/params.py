@@ -225,6 +225,11 @@ class NeoLocalizationParams:
     correlation_length_m: float = field(default=1.0, metadata=rule(gt=0.0))
     weak_constraints: bool = False
     decorrelation_length_m: float = field(default=0.3, metadata=rule(gt=0.0))
+    # amrdock: a correlative search seeds the solver after an initial pose and while no scan
+    # matched (mode 0D), over 3 sigma of the covariance capped at these windows (m, rad)
+    correlative_search: bool = True
+    search_window_xy_m: float = field(default=0.35, metadata=rule(gt=0.0, le=2.0))
+    search_window_yaw_rad: float = field(default=0.2, metadata=rule(gt=0.0, le=1.0))
 
     def __post_init__(self) -> None:
         if self.min_sample_std_xy > self.max_sample_std_xy:

@@ -84,6 +84,7 @@ from numpy.typing import NDArray
 from scipy.ndimage import distance_transform_edt
 
 from amrdock.geometry.se2 import SE2, wrap_angle
+from amrdock.localization.correlative import correlative_search
 from amrdock.localization.errors import LocalizationError
 from amrdock.localization.interfaces import ConstraintMode, PoseEstimate
 from amrdock.localization.observation import Observation
@@ -386,6 +387,7 @@ class ScanMatcher:
         self._pose_prior: SE2 | None = None  # pending initial pose (map)
         self._map_to_odom = SE2()
         self._initialized = False
+        self._search_pending = False  # run a correlative search at the next update
         self._last_odom: SE2 | None = None
         self._last_update_s: float | None = None
         self._last: PoseEstimate | None = None
@@ -418,6 +420,7 @@ class ScanMatcher:
         )
         self._initialized = True
         self._last_update_s = None
+        self._search_pending = True
 
     def global_initialize(self) -> None:
         raise LocalizationError("scan_matcher: global initialization is not supported; set an initial pose")
@@ -615,11 +618,14 @@ class ScanMatcher:
         rad_rotated = abs(inc.yaw)
 
         pred_a = (self._map_to_odom * odom_pose).as_array()
+        seeds = self._seeds(pred_a)
+        if self._search_pending and p.correlative_search:
+            seeds = np.vstack([seeds, self._search(pred_a, pts)])
         sols, scores = _solve(
             self.field,
             pts,
             wpt,
-            self._seeds(pred_a),
+            seeds,
             iterations=p.solver_iterations,
             gain=p.solver_gain,
             damping=p.solver_damping,
@@ -629,6 +635,7 @@ class ScanMatcher:
         best_pose = sols[best]
         grad_uv, evecs, grad_yaw, q, nrm, sdf_best = constraint_analysis(self.field, pts, wpt, best_pose)
         mode = self._constraint_mode(best_score, grad_uv, grad_yaw)
+        self._search_pending = mode is ConstraintMode.NONE  # search again while lost
 
         new = pred_a.copy()
         if mode is not ConstraintMode.NONE:
@@ -660,6 +667,19 @@ class ScanMatcher:
             sols=sols,
         )
         return self._last
+
+    def _search(self, pred: F64, pts: F64) -> F64:
+        """A correlative-search seed ``(1, 3)`` within 3 sigma of ``P`` around ``pred``
+        (capped at the search windows; at least 5 cm and 1 deg)."""
+        p = self.params
+        sd = np.sqrt(np.maximum(np.diag(self.P), 0.0))
+        wxy = float(np.clip(3.0 * max(sd[0], sd[1]), 0.05, p.search_window_xy_m))
+        wyaw = float(np.clip(3.0 * sd[2], math.radians(1.0), p.search_window_yaw_rad))
+        f = self.field
+        best, _ = correlative_search(
+            f.sdf, (f.ox, f.oy), f.res, pts, pred, window_xy_m=wxy, window_yaw_rad=wyaw
+        )
+        return best[None, :]
 
     def _seeds(self, pred: F64) -> F64:
         """Solver start poses ``(sample_rate + 1, 3)`` ``(x_m, y_m, yaw_rad)`` in ``map``:

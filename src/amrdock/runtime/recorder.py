@@ -43,6 +43,7 @@ CUSTOM_MSGS = {
     "ros2_aruco_interfaces/msg/ArucoMarkers": (
         "std_msgs/Header header\nint64[] marker_ids\ngeometry_msgs/Pose[] poses\n"
     ),
+    "nav2_msgs/msg/SpeedLimit": "std_msgs/Header header\nbool percentage\nfloat64 speed_limit\n",
 }
 
 NUMPY_DTYPES = {

@@ -232,6 +232,11 @@ class Simulator:
         self.timing.render_s.append(time.perf_counter() - t0)
         return img
 
+    def mannequin_positions(self) -> NDArray[np.float64]:
+        """Ground truth: the mannequins' centres ``(M, 2)`` in ``map``, scenario order."""
+        ids = list(self.world.mannequin_mocap)
+        return np.asarray(self.data.mocap_pos[ids, :2], dtype=np.float64).reshape(-1, 2)
+
     def set_mocap(self, index: int, x: float, y: float) -> None:
         mid = self.world.mannequin_mocap[index]
         self.data.mocap_pos[mid, 0] = x

@@ -23,7 +23,9 @@ from amrdock.stack.nodes.ekf import EkfNode
 from amrdock.stack.nodes.localizer import LocalizerNode
 from amrdock.stack.nodes.merger import ScanMergerNode
 from amrdock.stack.nodes.mux import CmdVelMux
+from amrdock.stack.nodes.navigation import NavigationNode
 from amrdock.stack.nodes.perception import DockPerceptionStackNode
+from amrdock.stack.nodes.safety import SafetyNode
 from amrdock.stack.tf import TfBuffer
 
 __all__ = ["ROBOT_TOPICS", "Stack", "build_stack"]
@@ -109,6 +111,18 @@ class Stack:
         return node
 
     @property
+    def navigation(self) -> NavigationNode:
+        node = self.nodes["navigation"]
+        assert isinstance(node, NavigationNode)
+        return node
+
+    @property
+    def safety(self) -> SafetyNode | None:
+        node = self.nodes.get("safety")
+        assert node is None or isinstance(node, SafetyNode)
+        return node
+
+    @property
     def mux(self) -> CmdVelMux:
         node = self.nodes["cmd_vel_mux"]
         assert isinstance(node, CmdVelMux)
@@ -124,6 +138,7 @@ def build_stack(
     docks: DockDatabase | None = None,
     namespace: str = "",
     start_s: float = 0.0,
+    timer: Callable[[], float] | None = None,
 ) -> Stack:
     """Build the stack for ``robot`` on the map ``grid`` (``map`` frame).
 
@@ -135,6 +150,7 @@ def build_stack(
         docks: the dock database (needed when ``config.stack.perception``).
         namespace: prefix of the stack's topics (``""`` or ``/name``).
         start_s: the clock at start (the EKF's initial time).
+        timer: a wall clock for the planner's timing figures (benchmarks); ``None``: untimed.
     """
     if namespace and (not namespace.startswith("/") or namespace.endswith("/")):
         raise ConfigError(config.source, "namespace", f"must look like /name (got {namespace!r})")
@@ -166,6 +182,24 @@ def build_stack(
         if docks is None:
             raise ConfigError(config.source, "stack.ros__parameters.perception", "needs a dock database")
         nodes.append(DockPerceptionStackNode(_dock_type(config, docks), tf, config.dock_perception))
+    footprint = robot.footprint()
+    if sp.navigation:
+        nodes.append(
+            NavigationNode(
+                grid,
+                footprint,
+                tf,
+                navigator=config.navigator,
+                controller=config.controller_server,
+                planner=config.planner_server,
+                global_costmap=config.global_costmap,
+                local_costmap=config.local_costmap,
+                timer=timer,
+            )
+        )
+    if sp.safety:
+        fp = tuple((float(x), float(y)) for x, y in footprint)
+        nodes.append(SafetyNode(tf, replace(config.safety, footprint=fp)))
     nodes.append(CmdVelMux(config.cmd_vel_mux))
     by_name: dict[str, Node] = {}
     for n in nodes:

@@ -1,0 +1,530 @@
+"""``navigation``: NavigateToPose for the stack (bt_navigator + planner_server + controller_server).
+
+One node keeps the global costmap (static map + obstacles from the merged
+scan + inflation, in ``map``) and a rolling local costmap (in ``odom``),
+plans on the global one, follows the plan with a registered path follower,
+and runs the recoveries: replan around a blocked path, wait, back up and
+replan, within limits; then fail with a result code and a message that says
+what blocked it. The goal, feedback and result follow NavigateToPose
+(:class:`~amrdock.stack.action.ActionServer`); commands go to
+``/cmd_vel/navigation`` (the mux), the plan to ``/plan``.
+
+Poses come from TF (``map -> base_footprint``); the body twist from ``/odom``;
+the protective fields' slow-down from ``/speed_limit``.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from amrdock.config import rule
+from amrdock.control import AmrdockFollowerParams, FollowerStatus, FollowPathParams, PathFollower, Twist2D
+from amrdock.control import default_registry as follower_registry
+from amrdock.geometry.se2 import SE2, wrap_angle
+from amrdock.maps.grid import OccupancyGrid
+from amrdock.messages import (
+    Header,
+    LaserScan,
+    NavPath,
+    Odometry,
+    PoseStamped,
+    SpeedLimit,
+    Time,
+    Twist,
+    Vector3,
+    pose_from_se2,
+)
+from amrdock.navigation import (
+    INSCRIBED_INFLATED_OBSTACLE,
+    CostmapParams,
+    GridPlanner,
+    LayeredCostmap,
+    Observation,
+    PlannerParams,
+    PlannerResultCode,
+    PlanningError,
+    footprint_cost,
+    local_costmap_params,
+)
+from amrdock.stack.action import ActionServer, GoalHandle, GoalStatus
+from amrdock.stack.node import NodeSpec, Outputs, Port
+from amrdock.stack.tf import TfError, TransformLookup
+
+__all__ = [
+    "ControllerServerParams",
+    "FollowerKind",
+    "NavErrorCode",
+    "NavPhase",
+    "NavigateToPoseFeedback",
+    "NavigateToPoseGoal",
+    "NavigateToPoseResult",
+    "NavigationNode",
+    "NavigatorParams",
+    "global_costmap_params",
+]
+
+F64 = NDArray[np.float64]
+
+
+class FollowerKind(enum.Enum):
+    """The registered path followers (:func:`amrdock.control.default_registry`)."""
+
+    AMRDOCK = "amrdock"
+    NEO_THESIS = "neo_thesis"
+
+
+class NavErrorCode(enum.IntEnum):
+    """NavigateToPose ``error_code``: nav2's own and the servers' codes it passes on."""
+
+    NONE = 0
+    # FollowPath (controller_server)
+    FOLLOW_FAILED = 101
+    FAILED_TO_MAKE_PROGRESS = 106
+    # ComputePathToPose (planner_server): PlannerResultCode 200-208 pass through
+    START_OUTSIDE_MAP = 203
+    GOAL_OUTSIDE_MAP = 204
+    START_OCCUPIED = 205
+    GOAL_OCCUPIED = 206
+    PLANNER_TIMEOUT = 207
+    NO_VALID_PATH = 208
+    # bt_navigator
+    UNKNOWN = 9000
+    TF_ERROR = 9002
+    TIMEOUT = 9003
+
+
+class NavPhase(enum.Enum):
+    """What the navigator is doing (feedback)."""
+
+    FOLLOWING = "following"
+    STOPPED = "stopped"  # held by the protective field
+    WAITING = "waiting"  # path blocked, no way around yet
+    BACKING_UP = "backing_up"
+
+
+@dataclass(frozen=True, slots=True)
+class NavigateToPoseGoal:
+    """``pose``: where ``base_footprint`` must end, in ``map``."""
+
+    pose: SE2
+
+
+@dataclass(frozen=True, slots=True)
+class NavigateToPoseFeedback:
+    """NavigateToPose feedback (pose in ``map``; s, m)."""
+
+    current_pose: SE2
+    navigation_time_s: float
+    estimated_time_remaining_s: float
+    distance_remaining_m: float
+    number_of_recoveries: int
+    phase: NavPhase
+
+
+@dataclass(frozen=True, slots=True)
+class NavigateToPoseResult:
+    """NavigateToPose result: ``error_code`` 0 on success, ``error_msg`` says what went wrong."""
+
+    error_code: NavErrorCode
+    error_msg: str = ""
+    replans: int = 0
+    recoveries: int = 0
+    planner_ms: tuple[float, ...] = ()
+    path_m: float = 0.0  # length of the first plan
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ControllerServerParams:
+    """``controller_server``: the follower plugin in use and each plugin's parameters
+    (``FollowPath`` holds neo_local_planner's names, ``AmrdockFollowPath`` ours)."""
+
+    controller_frequency: float = field(default=20.0, metadata=rule(gt=0.0, le=200.0))
+    follower: FollowerKind = FollowerKind.AMRDOCK
+    FollowPath: FollowPathParams = field(default_factory=FollowPathParams)
+    AmrdockFollowPath: AmrdockFollowerParams = field(default_factory=AmrdockFollowerParams)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class NavigatorParams:
+    """``navigator``: recoveries and limits (s, m, m/s).
+
+    The remaining path is checked against the global costmap up to
+    ``blocked_check_distance_m`` ahead at every costmap update; a blocked path is
+    replanned at once. With no way around, the robot waits ``wait_s``, then backs
+    up ``backup_distance_m`` at ``backup_speed_mps`` (if the costmap behind is
+    clear) and replans; after ``max_recoveries`` it fails. Without
+    ``progress_distance_m`` of progress in ``progress_timeout_s`` it fails too,
+    and any goal fails after ``goal_timeout_s``.
+    """
+
+    transform_tolerance_s: float = field(default=0.3, metadata=rule(gt=0.0, le=5.0))
+    blocked_check_distance_m: float = field(default=4.0, metadata=rule(gt=0.0))
+    wait_s: float = field(default=3.0, metadata=rule(ge=0.0))
+    backup_distance_m: float = field(default=0.3, metadata=rule(ge=0.0, le=2.0))
+    backup_speed_mps: float = field(default=0.15, metadata=rule(gt=0.0, le=1.0))
+    max_recoveries: int = field(default=3, metadata=rule(ge=0, le=100))
+    progress_distance_m: float = field(default=0.2, metadata=rule(gt=0.0))
+    progress_timeout_s: float = field(default=20.0, metadata=rule(gt=0.0))
+    goal_timeout_s: float = field(default=600.0, metadata=rule(gt=0.0))
+
+
+def global_costmap_params() -> CostmapParams:
+    """The global costmap: the whole map in ``map``, unknown space tracked (never planned through
+    beyond the map)."""
+    return CostmapParams(
+        global_frame="map", rolling_window=False, track_unknown_space=True, update_frequency=5.0
+    )
+
+
+def _scan_points(scan: LaserScan) -> tuple[F64, NDArray[np.bool_]]:
+    """Beam end points ``(N, 2)`` in the scan frame; beams with no return (``+inf``) are placed at
+    ``range_max`` and flagged."""
+    r = scan.ranges.astype(np.float64)
+    a = scan.angles()
+    no_return = np.isposinf(r)
+    ok = np.isfinite(r) | no_return
+    rr = np.where(no_return, scan.range_max, r)[ok]
+    pts = np.stack([rr * np.cos(a[ok]), rr * np.sin(a[ok])], axis=1)
+    return pts, no_return[ok]
+
+
+@dataclass
+class _Active:
+    """The running goal's state."""
+
+    handle: GoalHandle[NavigateToPoseGoal, NavigateToPoseFeedback, NavigateToPoseResult]
+    start_ns: int
+    path: F64 | None = None
+    phase: NavPhase = NavPhase.FOLLOWING
+    replans: int = 0
+    recoveries: int = 0
+    planner_ms: list[float] = field(default_factory=list)
+    first_path_m: float = 0.0
+    wait_since_ns: int | None = None
+    backup_from: SE2 | None = None
+    progress_pose: SE2 | None = None
+    progress_ns: int = 0
+    stopped: bool = False
+    blocked_at: tuple[float, float] | None = None
+
+
+class NavigationNode:
+    """NavigateToPose over the stack (see the module docstring)."""
+
+    def __init__(
+        self,
+        grid: OccupancyGrid,
+        footprint: F64,
+        tf: TransformLookup,
+        *,
+        navigator: NavigatorParams | None = None,
+        controller: ControllerServerParams | None = None,
+        planner: PlannerParams | None = None,
+        global_costmap: CostmapParams | None = None,
+        local_costmap: CostmapParams | None = None,
+        timer: Callable[[], float] | None = None,
+        name: str = "navigation",
+    ) -> None:
+        self.tf = tf
+        self.params = navigator or NavigatorParams()
+        self.controller = controller or ControllerServerParams()
+        self.planner = GridPlanner(planner or PlannerParams())
+        self.global_costmap = LayeredCostmap(
+            global_costmap or global_costmap_params(), footprint, static_map=grid
+        )
+        self.local_costmap = LayeredCostmap(local_costmap or local_costmap_params(), footprint)
+        self.footprint = self.global_costmap.footprint
+        c = self.controller
+        reg = follower_registry()
+        fparams: object = c.AmrdockFollowPath if c.follower is FollowerKind.AMRDOCK else c.FollowPath
+        self.follower: PathFollower = reg.create(c.follower.value, fparams)
+        self._timer = timer  # wall clock for planner timing (benchmarks only); None: not timed
+        self.server: ActionServer[NavigateToPoseGoal, NavigateToPoseFeedback, NavigateToPoseResult] = (
+            ActionServer()
+        )
+        self.spec = NodeSpec(
+            name,
+            inputs=(Port("/scan", LaserScan), Port("/odom", Odometry), Port("/speed_limit", SpeedLimit)),
+            outputs=(Port("/cmd_vel/navigation", Twist), Port("/plan", NavPath)),
+            period_ns=round(1e9 / c.controller_frequency),
+        )
+        gp, lp = self.global_costmap.params, self.local_costmap.params
+        self._global_period_ns = round(1e9 / gp.update_frequency)
+        self._local_period_ns = round(1e9 / lp.update_frequency)
+        self._next_global_ns = 0
+        self._next_local_ns = 0
+        self._pending_scans: list[LaserScan] = []
+        self._twist = Twist2D()
+        self._speed_scale = 1.0
+        self._active: _Active | None = None
+        self._goal_queue: list[
+            GoalHandle[NavigateToPoseGoal, NavigateToPoseFeedback, NavigateToPoseResult]
+        ] = []
+        self.costmap_updates = 0
+
+    # ------------------------------------------------------------------- action
+    def send_goal(
+        self, goal: NavigateToPoseGoal, now_ns: int, *, keep_feedback: bool = False
+    ) -> GoalHandle[NavigateToPoseGoal, NavigateToPoseFeedback, NavigateToPoseResult]:
+        """Accept a goal (preempting a running one); it starts at the next tick."""
+        handle, old = self.server.accept(goal, now_ns, keep_feedback=keep_feedback)
+        if old is not None:
+            self.server.finish(
+                old, GoalStatus.ABORTED, NavigateToPoseResult(NavErrorCode.NONE, "preempted"), now_ns
+            )
+        self._goal_queue = [handle]
+        return handle
+
+    # ----------------------------------------------------------------- messages
+    def on_message(self, topic: str, msg: object, now_ns: int) -> Outputs:
+        if isinstance(msg, LaserScan):
+            self._pending_scans = [*self._pending_scans[-2:], msg]
+        elif isinstance(msg, Odometry):
+            t = msg.twist.twist
+            self._twist = Twist2D(t.linear.x, t.linear.y, t.angular.z)
+        elif isinstance(msg, SpeedLimit):
+            self._speed_scale = min(
+                1.0, max(0.0, msg.speed_limit / 100.0 if msg.percentage else msg.speed_limit)
+            )
+        return []
+
+    def _observations(self, frame: str) -> list[Observation]:
+        out: list[Observation] = []
+        for scan in self._pending_scans:
+            try:
+                sensor = self.tf.lookup_se2(
+                    frame,
+                    scan.header.frame_id,
+                    scan.header.stamp.to_ns(),
+                    tolerance_ns=round(self.params.transform_tolerance_s * 1e9),
+                )
+            except TfError:
+                continue
+            pts, no_ret = _scan_points(scan)
+            out.append(Observation(sensor.apply(pts), (sensor.x, sensor.y), no_ret))
+        return out
+
+    def _update_costmaps(self, now_ns: int, pose_map: SE2) -> bool:
+        """Update the costmaps that are due; ``True`` when the global one changed."""
+        changed = False
+        if now_ns >= self._next_global_ns:
+            self.global_costmap.update(pose_map, self._observations("map"))
+            self._next_global_ns = now_ns + self._global_period_ns
+            self.costmap_updates += 1
+            changed = True
+        if now_ns >= self._next_local_ns:
+            try:
+                pose_odom = self.tf.lookup_se2("odom", "base_footprint", now_ns, tolerance_ns=self._tol_ns)
+                self.local_costmap.update(pose_odom, self._observations("odom"))
+            except TfError:
+                pass
+            self._next_local_ns = now_ns + self._local_period_ns
+        self._pending_scans = []
+        return changed
+
+    @property
+    def _tol_ns(self) -> int:
+        return round(self.params.transform_tolerance_s * 1e9)
+
+    # -------------------------------------------------------------------- ticks
+    def on_tick(self, now_ns: int) -> Outputs:
+        try:
+            pose = self.tf.lookup_se2("map", "base_footprint", now_ns, tolerance_ns=self._tol_ns)
+        except TfError as exc:
+            if self._active is not None or self._goal_queue:
+                return self._abort_all(now_ns, NavErrorCode.TF_ERROR, f"no robot pose: {exc}")
+            return []
+        changed = self._update_costmaps(now_ns, pose)
+        out: Outputs = []
+        if self._goal_queue:
+            handle = self._goal_queue.pop()
+            self._active = _Active(handle, now_ns, progress_pose=pose, progress_ns=now_ns)
+            handle.status = GoalStatus.EXECUTING
+            out += self._plan(now_ns, pose, first=True)
+        act = self._active
+        if act is None:
+            return out
+        if act.handle.status is GoalStatus.CANCELING:
+            return out + self._end(now_ns, GoalStatus.CANCELED, NavErrorCode.NONE, "canceled")
+        if act.handle.done:  # ended while planning
+            return out
+        if (now_ns - act.start_ns) * 1e-9 > self.params.goal_timeout_s:
+            return out + self._end(now_ns, GoalStatus.ABORTED, NavErrorCode.TIMEOUT, "goal timeout")
+        if changed and act.phase is NavPhase.FOLLOWING and self._path_blocked(pose, act):
+            out += self._plan(now_ns, pose)
+            if self._active is None:
+                return out
+        if act.phase is NavPhase.WAITING:
+            return out + self._wait(now_ns, pose, act)
+        if act.phase is NavPhase.BACKING_UP:
+            return out + self._back_up(now_ns, pose, act)
+        return out + self._follow(now_ns, pose, act)
+
+    def _stop(self) -> Outputs:
+        return [("/cmd_vel/navigation", Twist())]
+
+    def _follow(self, now_ns: int, pose: SE2, act: _Active) -> Outputs:
+        now_s = now_ns * 1e-9
+        scale = self._speed_scale
+        if scale <= 0.0:  # the protective field holds the robot
+            act.stopped = True
+            act.phase = NavPhase.FOLLOWING
+            self._feedback(now_ns, pose, act, math.nan, math.inf, phase=NavPhase.STOPPED)
+            act.progress_ns = now_ns  # waiting for a person is not a lack of progress
+            return self._stop()
+        if act.stopped and act.path is not None:  # resume: re-profile from the current state
+            self.follower.set_path(act.path, now_s)
+            act.stopped = False
+        res = self.follower.compute(pose, self._twist, now_s, max_speed_scale=scale)
+        self._feedback(now_ns, pose, act, res.distance_remaining_m, res.eta_s, phase=NavPhase.FOLLOWING)
+        if res.status is FollowerStatus.SUCCEEDED:
+            return self._stop() + self._end(now_ns, GoalStatus.SUCCEEDED, NavErrorCode.NONE, "")
+        if res.status is FollowerStatus.FAILED:
+            act.recoveries += 1
+            if act.recoveries > self.params.max_recoveries:
+                return self._stop() + self._end(
+                    now_ns, GoalStatus.ABORTED, NavErrorCode.FOLLOW_FAILED, "the follower lost the path"
+                )
+            return self._stop() + self._plan(now_ns, pose)
+        if act.progress_pose is not None:
+            moved = math.hypot(pose.x - act.progress_pose.x, pose.y - act.progress_pose.y)
+            turned = abs(wrap_angle(pose.yaw - act.progress_pose.yaw))
+            if moved >= self.params.progress_distance_m or turned > 0.3:
+                act.progress_pose, act.progress_ns = pose, now_ns
+            elif (
+                now_ns - act.progress_ns
+            ) * 1e-9 > self.params.progress_timeout_s and res.distance_remaining_m > 0.05:
+                return self._stop() + self._end(
+                    now_ns,
+                    GoalStatus.ABORTED,
+                    NavErrorCode.FAILED_TO_MAKE_PROGRESS,
+                    f"no progress for {self.params.progress_timeout_s:.0f} s at ({pose.x:.2f}, {pose.y:.2f})",
+                )
+        t = res.twist
+        return [("/cmd_vel/navigation", Twist(Vector3(t.vx_mps, t.vy_mps, 0.0), Vector3(0.0, 0.0, t.wz_rps)))]
+
+    def _feedback(
+        self, now_ns: int, pose: SE2, act: _Active, dist_m: float, eta_s: float, *, phase: NavPhase
+    ) -> None:
+        if math.isnan(dist_m):
+            prev = act.handle.feedback
+            dist_m = prev.distance_remaining_m if prev is not None else math.inf
+        self.server.publish_feedback(
+            NavigateToPoseFeedback(pose, (now_ns - act.start_ns) * 1e-9, eta_s, dist_m, act.recoveries, phase)
+        )
+
+    # ----------------------------------------------------------- plan / blocked
+    def _plan(self, now_ns: int, pose: SE2, *, first: bool = False) -> Outputs:
+        act = self._active
+        assert act is not None
+        t0 = self._timer() if self._timer is not None else None
+        try:
+            path = self.planner.create_plan(self.global_costmap.costmap, pose, act.handle.goal.pose)
+        except PlanningError as exc:
+            if t0 is not None and self._timer is not None:
+                act.planner_ms.append((self._timer() - t0) * 1e3)
+            if not first and exc.code is not PlannerResultCode.GOAL_OUTSIDE_MAP:
+                # something (a person, a pallet) is in the way right now: wait, back up, retry
+                act.blocked_at = act.blocked_at or (pose.x, pose.y)
+                act.phase = NavPhase.WAITING
+                act.wait_since_ns = now_ns
+                return self._stop()
+            return self._stop() + self._end(now_ns, GoalStatus.ABORTED, NavErrorCode(int(exc.code)), str(exc))
+        if t0 is not None and self._timer is not None:
+            act.planner_ms.append((self._timer() - t0) * 1e3)
+        if first:
+            act.first_path_m = float(np.linalg.norm(np.diff(path[:, :2], axis=0), axis=1).sum())
+        else:
+            act.replans += 1
+        act.path = path
+        act.phase = NavPhase.FOLLOWING
+        act.stopped = False
+        self.follower.set_path(path, now_ns * 1e-9)
+        header = Header(Time.from_ns(now_ns), "map")
+        msg = NavPath(header, tuple(PoseStamped(header, pose_from_se2(SE2(*p))) for p in path))
+        return [("/plan", msg)]
+
+    def _path_blocked(self, pose: SE2, act: _Active) -> bool:
+        path = act.path
+        if path is None:
+            return False
+        d = np.hypot(path[:, 0] - pose.x, path[:, 1] - pose.y)
+        i0 = int(np.argmin(d))
+        seg = np.linalg.norm(np.diff(path[i0:, :2], axis=0), axis=1)
+        s = np.concatenate([[0.0], np.cumsum(seg)])
+        ahead = path[i0:][(s > 0.3) & (s <= self.params.blocked_check_distance_m)]
+        if not len(ahead):
+            return False
+        cost = self.global_costmap.costmap.cost_at(ahead[:, :2])
+        bad = cost >= INSCRIBED_INFLATED_OBSTACLE
+        if bad.any():
+            k = int(np.argmax(bad))
+            act.blocked_at = (float(ahead[k, 0]), float(ahead[k, 1]))
+            return True
+        return False
+
+    # --------------------------------------------------------------- recoveries
+    def _wait(self, now_ns: int, pose: SE2, act: _Active) -> Outputs:
+        self._feedback(now_ns, pose, act, math.nan, math.inf, phase=NavPhase.WAITING)
+        assert act.wait_since_ns is not None
+        if (now_ns - act.wait_since_ns) * 1e-9 < self.params.wait_s:
+            return self._stop()
+        act.recoveries += 1
+        if act.recoveries > self.params.max_recoveries:
+            where = f" near ({act.blocked_at[0]:.2f}, {act.blocked_at[1]:.2f})" if act.blocked_at else ""
+            return self._stop() + self._end(
+                now_ns,
+                GoalStatus.ABORTED,
+                NavErrorCode.NO_VALID_PATH,
+                f"path blocked{where}: no way around after {act.recoveries - 1} recoveries",
+            )
+        out = self._plan(now_ns, pose)
+        if act.phase is NavPhase.WAITING and self.params.backup_distance_m > 0.0:
+            act.phase, act.backup_from = NavPhase.BACKING_UP, pose
+        return out
+
+    def _back_up(self, now_ns: int, pose: SE2, act: _Active) -> Outputs:
+        self._feedback(now_ns, pose, act, math.nan, math.inf, phase=NavPhase.BACKING_UP)
+        start = act.backup_from
+        assert start is not None
+        done = math.hypot(pose.x - start.x, pose.y - start.y) >= self.params.backup_distance_m
+        behind = pose * SE2(-0.1, 0.0, 0.0)
+        clear = footprint_cost(self.local_costmap.costmap, self._in_odom(behind, now_ns), self.footprint)
+        if done or clear >= INSCRIBED_INFLATED_OBSTACLE:
+            act.phase, act.wait_since_ns = NavPhase.WAITING, now_ns
+            return self._stop() + self._plan(now_ns, pose)
+        return [("/cmd_vel/navigation", Twist(Vector3(-self.params.backup_speed_mps, 0.0, 0.0), Vector3()))]
+
+    def _in_odom(self, pose_map: SE2, now_ns: int) -> SE2:
+        try:
+            m2o = self.tf.lookup_se2("map", "odom", now_ns, tolerance_ns=self._tol_ns)
+        except TfError:
+            return pose_map
+        return m2o.inverse() * pose_map
+
+    # ------------------------------------------------------------------ ending
+    def _end(self, now_ns: int, status: GoalStatus, code: NavErrorCode, msg: str) -> Outputs:
+        act = self._active
+        assert act is not None
+        res = NavigateToPoseResult(
+            code, msg, act.replans, act.recoveries, tuple(act.planner_ms), act.first_path_m
+        )
+        self.server.finish(act.handle, status, res, now_ns)
+        self._active = None
+        self.follower.reset()
+        return self._stop() if status is not GoalStatus.SUCCEEDED else []
+
+    def _abort_all(self, now_ns: int, code: NavErrorCode, msg: str) -> Outputs:
+        for h in self._goal_queue:
+            self._active = _Active(h, now_ns)
+            self._end(now_ns, GoalStatus.ABORTED, code, msg)
+        self._goal_queue = []
+        if self._active is not None:
+            return self._end(now_ns, GoalStatus.ABORTED, code, msg)
+        return []
