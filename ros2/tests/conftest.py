@@ -15,7 +15,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 
 # before rclpy and any generated message module are imported:
-os.environ["ROS_DOMAIN_ID"] = str(10 + os.getpid() % 200)  # unique per test run on this machine
+os.environ["ROS_DOMAIN_ID"] = str(10 + 2 * (os.getpid() % 100))  # this run: it and the next one
 os.environ["RMW_IMPLEMENTATION"] = "rmw_fastrtps_cpp"
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.pop("ROS_LOCALHOST_ONLY", None)
@@ -42,9 +42,9 @@ except ImportError:  # not the ROS venv: each test module skips (pytest.importor
 class Ros:
     """One rclpy context, node and SingleThreadedExecutor spun in the main thread."""
 
-    def __init__(self, name: str) -> None:
+    def __init__(self, name: str, domain_id: int | None = None) -> None:
         self.context = Context()
-        rclpy.init(context=self.context)
+        rclpy.init(context=self.context, domain_id=domain_id)
         self.node = Node(name, context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
@@ -66,6 +66,18 @@ class Ros:
         rclpy.try_shutdown(context=self.context)
 
 
+def other_domain() -> int:
+    """A second domain id of this test run (beside a module's long-running simulator)."""
+    return int(os.environ["ROS_DOMAIN_ID"]) + 1
+
+
+@pytest.fixture
+def ros_other_domain() -> Iterator[Ros]:
+    r = Ros("test_other_domain", domain_id=other_domain())
+    yield r
+    r.close()
+
+
 @pytest.fixture
 def ros(request: pytest.FixtureRequest) -> Iterator[Ros]:
     r = Ros(f"test_{request.node.name}".replace("[", "_").replace("]", "").replace("-", "_"))
@@ -76,14 +88,14 @@ def ros(request: pytest.FixtureRequest) -> Iterator[Ros]:
 class Proc:
     """A child process whose output lines are collected by a reader thread."""
 
-    def __init__(self, argv: list[str]) -> None:
+    def __init__(self, argv: list[str], env: dict[str, str] | None = None) -> None:
         self.argv = argv
         self.p = subprocess.Popen(
             argv,
             stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT,
             text=True,
-            env=dict(os.environ),
+            env={**os.environ, **(env or {})},
         )
         self.lines: list[str] = []
         self._reader = threading.Thread(target=self._read, daemon=True)
@@ -133,12 +145,12 @@ class Spawner:
         """``ros2/tests/helpers/<name>`` with this (the ROS venv's) python."""
         return self._start([sys.executable, str(HELPERS / name), *args])
 
-    def cli(self, *args: str) -> Proc:
+    def cli(self, *args: str, env: dict[str, str] | None = None) -> Proc:
         """``amrdock ...`` of this (the ROS) venv."""
-        return self._start([str(Path(sys.executable).parent / "amrdock"), *args])
+        return self._start([str(Path(sys.executable).parent / "amrdock"), *args], env)
 
-    def _start(self, argv: list[str]) -> Proc:
-        p = Proc(argv)
+    def _start(self, argv: list[str], env: dict[str, str] | None = None) -> Proc:
+        p = Proc(argv, env)
         self.started.append(p)
         return p
 

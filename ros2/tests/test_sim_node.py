@@ -142,3 +142,29 @@ def test_cmd_vel_moves_the_robot(sim: Any, ros: Any) -> None:
     assert math.hypot(dx, dy) > 0.05, (dx, dy, dt)
     assert dyaw > 0.1, (dyaw, dt)
     assert moved.twist.twist.linear.x > 0.05
+
+
+def test_sim_paces_sim_time_to_the_wall_clock(sim: Any, ros: Any) -> None:
+    arrivals: list[tuple[float, float]] = []
+    ros.node.create_subscription(
+        Clock, "/clock", lambda c: arrivals.append((time.monotonic(), _t(c.clock))), 50
+    )
+    assert ros.spin_until(lambda: len(arrivals) >= 2 and arrivals[-1][0] - arrivals[0][0] > 2.0, 20)
+    (w0, s0), (w1, s1) = arrivals[0], arrivals[-1]
+    factor = (s1 - s0) / (w1 - w0)
+    assert 0.3 < factor < 1.3, f"real-time factor {factor:.2f} at --rate 1"
+
+
+def test_fast_run_with_duration_ends_by_itself(ros_other_domain: Any, spawn: Any) -> None:
+    ros = ros_other_domain  # the module's simulator publishes /clock in the default test domain
+    clock: list[float] = []
+    ros.node.create_subscription(Clock, "/clock", lambda c: clock.append(_t(c.clock)), 100)
+    domain = {"ROS_DOMAIN_ID": str(ros.context.get_domain_id())}
+    args = ("--scenario", SCENARIO, "--no-camera", "--fast", "--duration", "3")
+    proc = spawn.cli("ros", "sim", *args, env=domain)
+    assert proc.wait_for_line("[amrdock sim] ready", 60), proc.output()
+    assert ros.spin_until(lambda: proc.p.poll() is not None, 60), proc.output()
+    ros.spin_for(0.3)
+    assert proc.p.returncode == 0, proc.output()
+    assert "stopped at sim time 3.00 s" in proc.output()
+    assert clock and max(clock) == pytest.approx(3.0)
