@@ -160,11 +160,14 @@ def test_fast_run_with_duration_ends_by_itself(ros_other_domain: Any, spawn: Any
     clock: list[float] = []
     ros.node.create_subscription(Clock, "/clock", lambda c: clock.append(_t(c.clock)), 100)
     domain = {"ROS_DOMAIN_ID": str(ros.context.get_domain_id())}
-    args = ("--scenario", SCENARIO, "--no-camera", "--fast", "--duration", "3")
+    args = ("--scenario", SCENARIO, "--no-camera", "--fast", "--duration", "5")
+    args += ("--wait-for-subscriber", "/clock")  # else it may finish before discovery
     proc = spawn.cli("ros", "sim", *args, env=domain)
     assert proc.wait_for_line("[amrdock sim] ready", 60), proc.output()
     assert ros.spin_until(lambda: proc.p.poll() is not None, 60), proc.output()
     ros.spin_for(0.3)
     assert proc.p.returncode == 0, proc.output()
-    assert "stopped at sim time 3.00 s" in proc.output()
-    assert clock and max(clock) == pytest.approx(3.0)
+    assert "stopped at sim time 5.00 s" in proc.output()
+    assert clock, "no /clock received"
+    assert max(clock) == pytest.approx(5.0)
+    assert len(clock) > 250, "a --fast run publishes every chunk too"

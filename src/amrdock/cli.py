@@ -226,6 +226,7 @@ def _add_ros(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     s.add_argument("--duration", type=float, default=0.0, help="stop after this much sim time (s)")
     s.add_argument("--no-odom-tf", action="store_true", help="no /tf odom -> base_footprint")
     s.add_argument("--no-ground-truth", action="store_true", help="no /ground_truth/* topics")
+    s.add_argument("--wait-for-subscriber", metavar="TOPIC", default=None, help="start once TOPIC is read")
 
 
 def _ros_python() -> Path:
@@ -248,6 +249,7 @@ def _cmd_ros(a: argparse.Namespace) -> int:
     argv += ["--duration", str(a.duration)]
     argv += [] if a.seed is None else ["--seed", str(a.seed)]
     argv += [] if a.start is None else ["--start", a.start]
+    argv += [] if a.wait_for_subscriber is None else ["--wait-for-subscriber", a.wait_for_subscriber]
     flags = {"--fast": a.fast, "--no-camera": a.no_camera, "--no-odom-tf": a.no_odom_tf}
     flags["--no-ground-truth"] = a.no_ground_truth
     argv += [f for f, on in flags.items() if on]

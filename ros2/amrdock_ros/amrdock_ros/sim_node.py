@@ -178,6 +178,12 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--chunk-ms", type=float, default=10.0, help="sim time per step and /clock (ms)")
     ap.add_argument("--no-odom-tf", action="store_true", help="no /tf odom -> base_footprint")
     ap.add_argument("--no-ground-truth", action="store_true", help="no /ground_truth/* topics")
+    ap.add_argument(
+        "--wait-for-subscriber",
+        metavar="TOPIC",
+        default=None,
+        help="start the clock only once TOPIC has a subscriber (a recorder of a --fast run)",
+    )
     return ap
 
 
@@ -215,6 +221,10 @@ def run(a: argparse.Namespace) -> int:
         f"camera {'on' if session.camera else 'off'}, domain {os.environ.get('ROS_DOMAIN_ID', '0')}",
         flush=True,
     )
+    if a.wait_for_subscriber:
+        print(f"[amrdock sim] waiting for a subscriber on {a.wait_for_subscriber}", flush=True)
+        while not stop["flag"] and node.count_subscribers(a.wait_for_subscriber) == 0:
+            ex.spin_once(timeout_sec=0.05)
     wall0, sim0 = time.monotonic(), sched.now_ns
     wall_start = last_spin = wall0
     report_at = wall0 + 10.0
