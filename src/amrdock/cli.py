@@ -50,7 +50,10 @@ def _parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("demo", help="the flagship run in simulation, with pictures")
     p.add_argument("--scenario", default="warehouse-v1")
-    p.add_argument("--route", default="to_dock")
+    p.add_argument("--start", default="building_far_left", help="a start pose of the scenario")
+    p.add_argument(
+        "--params", type=Path, default=None, help="stack parameter file or built-in id (default amr-v1)"
+    )
     p.add_argument("--out", type=Path, default=Path("demo_out"))
     p.add_argument("--record", type=Path, default=None, help="write a rosbag2 MCAP bag directory")
     p.add_argument("--seed", type=int, default=None)
@@ -92,18 +95,25 @@ def _parser() -> argparse.ArgumentParser:
 
 def _cmd_demo(a: argparse.Namespace) -> int:
     from amrdock.config.scenario import load_scenario
-    from amrdock.eval.demo import run_route_demo
+    from amrdock.eval.demo import run_demo
+    from amrdock.stack.config import load_stack_config
 
     sc = load_scenario(a.scenario)
-    res = run_route_demo(
-        sc, route=a.route, out_dir=a.out, record=a.record, seed=a.seed, camera=not a.no_camera
+    config = load_stack_config(a.params or "amr-v1")
+    res = run_demo(
+        sc, start=a.start, out_dir=a.out, record=a.record, seed=a.seed, camera=not a.no_camera, config=config
     )
-    print(f"amrdock demo: {res.scenario}, route '{res.route}' (scripted on ground truth), stack running")
+    print(f"amrdock demo: {res.scenario}, {res.start} -> the dock's staging pose, the stack driving itself")
+    outcome = "succeeded" if res.succeeded else f"{res.status} (code {res.error_code}: {res.error_msg})"
     print(
-        f"  reached end: {res.reached}   path: {res.path_m:.1f} m   sim time: {res.sim_time_s:.1f} s"
-        f"   wall: {res.wall_time_s:.1f} s (x{res.sim_time_s / max(res.wall_time_s, 1e-9):.1f})"
+        f"  navigation {outcome} in {res.nav_time_s:.1f} s (time-optimal bound {res.bound_s:.1f} s)"
+        f"   plan {res.plan_m:.1f} m, driven {res.path_m:.1f} m, replans {res.replans}"
     )
-    print(f"  collisions: {res.collisions}")
+    print(
+        f"  final true error at the staging pose: {res.final_pos_err_cm:.2f} cm,"
+        f" {res.final_yaw_err_deg:.2f} deg   collisions: {res.collisions}"
+        f"   protective stops: {res.protective_stops}"
+    )
     e = res.localization_err_cm
     if e["n"]:
         stats = f"p50 {e['p50']:.2f} cm, p95 {e['p95']:.2f} cm, max {e['max']:.2f} cm"
@@ -113,10 +123,14 @@ def _cmd_demo(a: argparse.Namespace) -> int:
             f"  dock contact as the stack believes it (markers + localization) vs truth: "
             f"{res.dock_err_mm:.1f} mm, {res.dock_err_deg:.2f} deg"
         )
+    print(
+        f"  sim time {res.sim_time_s:.1f} s, wall {res.wall_time_s:.1f} s"
+        f" (x{res.sim_time_s / max(res.wall_time_s, 1e-9):.1f})"
+    )
     print(f"  overview: {res.overview_png}" + (f"   camera: {res.camera_png}" if res.camera_png else ""))
     if res.bag is not None:
         print(f"  bag: {res.bag} ({sum(res.message_counts.values())} messages)")
-    return EXIT_OK if res.reached and res.collisions == 0 else EXIT_ERROR
+    return EXIT_OK if res.succeeded and res.collisions == 0 else EXIT_ERROR
 
 
 def _cmd_map(a: argparse.Namespace) -> int:

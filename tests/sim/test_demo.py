@@ -1,4 +1,4 @@
-"""The scripted demo drives a route without collisions and writes its outputs."""
+"""The demo: the stack drives itself to the staging pose, without collisions, and writes its outputs."""
 
 from __future__ import annotations
 
@@ -7,36 +7,39 @@ from pathlib import Path
 from rosbags.highlevel import AnyReader
 
 from amrdock.config.scenario import Scenario
-from amrdock.eval.demo import run_route_demo
+from amrdock.eval.demo import run_demo
 from amrdock.runtime.recorder import bag_typestore
 
 
-def test_route_demo_in_the_room(tmp_path: Path, room: Scenario) -> None:
-    res = run_route_demo(room, route="loop", out_dir=tmp_path / "out", record=tmp_path / "bag", camera=False)
-    assert res.reached
+def test_the_demo_navigates_in_the_room_and_records_it(tmp_path: Path, room: Scenario) -> None:
+    res = run_demo(room, start="room_east", out_dir=tmp_path / "out", record=tmp_path / "bag", camera=False)
+    assert res.succeeded, res.error_msg
     assert res.collisions == 0
-    assert res.path_m > 15.0
-    # the stack ran on the sensors: the scan matcher kept the pose within centimetres
-    assert res.localization_err_cm["n"] > 100
-    assert res.localization_err_cm["p95"] < 3.0
+    assert res.final_pos_err_cm < 1.5 and res.final_yaw_err_deg < 0.5
+    assert res.localization_err_cm["n"] > 10 and res.localization_err_cm["p95"] < 3.0
+    assert res.nav_time_s < 1.5 * res.bound_s + 1.0
     assert res.overview_png.read_bytes().startswith(b"\x89PNG")
     with AnyReader([tmp_path / "bag"], default_typestore=bag_typestore()) as reader:
-        assert {c.topic for c in reader.connections} >= {
-            "/cmd_vel",
-            "/lidar_fl/scan",
-            "/wheel/odom",
-            "/tf_static",
-            "/scan",
-            "/cloud",
-            "/odom",
-            "/tf",
-            "/amcl_pose",
-        }
+        topics = {c.topic for c in reader.connections}
+    assert topics >= {
+        "/cmd_vel",
+        "/cmd_vel/navigation",
+        "/plan",
+        "/initialpose",
+        "/lidar_fl/scan",
+        "/wheel/odom",
+        "/tf_static",
+        "/scan",
+        "/cloud",
+        "/odom",
+        "/tf",
+        "/amcl_pose",
+    }
 
 
-def test_warehouse_demo_route_sees_the_dock(tmp_path: Path, warehouse: Scenario) -> None:
-    res = run_route_demo(warehouse, route="to_dock", out_dir=tmp_path / "out")
-    assert res.reached and res.collisions == 0
+def test_the_warehouse_demo_sees_the_dock_from_the_staging_pose(tmp_path: Path, warehouse: Scenario) -> None:
+    res = run_demo(warehouse, start="front_near", out_dir=tmp_path / "out")
+    assert res.succeeded and res.collisions == 0
     assert res.dock_err_mm is not None and res.dock_err_deg is not None
     assert res.dock_err_mm < 15.0 and res.dock_err_deg < 0.5  # markers + the stack's own localization
     assert res.camera_png is not None and res.camera_png.is_file()

@@ -13,7 +13,7 @@ from rosbags.highlevel import AnyReader
 from amrdock.config.scenario import Scenario
 from amrdock.eval import stackrun
 from amrdock.eval.bench_localization import run_localization_trial
-from amrdock.eval.demo import run_route_demo
+from amrdock.eval.demo import run_demo
 from amrdock.eval.localization_run import run_localization, variant_config
 from amrdock.eval.stackrun import publish_initial_pose, start_stack_run
 from amrdock.geometry import SE2
@@ -114,7 +114,7 @@ def test_the_demo_and_the_localization_benchmark_build_the_same_graph(
         return stack
 
     monkeypatch.setattr(stackrun, "build_stack", recording_build)
-    run_route_demo(warehouse, route="to_dock", out_dir=tmp_path, camera=False, max_time_s=0.5)
+    run_demo(warehouse, start="front_near", out_dir=tmp_path, camera=False, timeout_s=0.5)
     demo = built[-1]
     run_localization_trial(warehouse, "static", seed=0, variants=("D_scan_matcher",), static_s=0.5)
     bench = built[-1]

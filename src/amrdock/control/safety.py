@@ -56,16 +56,18 @@ class ProtectiveFieldParams:
     ``footprint`` is a convex polygon (any vertex order). ``min_points``
     points inside a zone violate it (noise rejection). ``decel_mps2`` /
     ``decel_rps2`` are the braking decelerations the zones assume (the
-    base's acceleration limits); ``response_time_s`` covers scan period,
-    processing and actuator lag.
+    base's acceleration limits); ``response_time_s`` covers the scan period
+    (40 ms), processing, the mux, the drive's update (10 ms) and its lag (50 ms),
+    with room to spare; ``stop_margin_m`` is what is left between the robot and
+    a person who steps in at the edge of the stop field.
     """
 
     footprint: tuple[tuple[float, float], ...] = _RECT
-    stop_margin_m: float = field(default=0.05, metadata=rule(ge=0.0))
-    slow_margin_m: float = field(default=0.15, metadata=rule(ge=0.0))
+    stop_margin_m: float = field(default=0.15, metadata=rule(ge=0.0))
+    slow_margin_m: float = field(default=0.2, metadata=rule(ge=0.0))
     decel_mps2: float = field(default=0.5, metadata=rule(gt=0.0))
     decel_rps2: float = field(default=0.8, metadata=rule(gt=0.0))
-    response_time_s: float = field(default=0.12, metadata=rule(ge=0.0))
+    response_time_s: float = field(default=0.2, metadata=rule(ge=0.0))
     slow_extra_m: float = field(default=0.2, metadata=rule(ge=0.0))
     slow_lookahead_s: float = field(default=0.5, metadata=rule(ge=0.0))
     slow_speed_scale: float = field(default=0.5, metadata=rule(ge=0.0, le=1.0))

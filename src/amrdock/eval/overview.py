@@ -27,7 +27,9 @@ def save_overview(
     trajectory: Sequence[tuple[float, float, float]] = (),
     scan_points: NDArray[np.float64] | None = None,
     believed: Sequence[tuple[float, float, float]] = (),
+    plan: NDArray[np.float64] | None = None,
     title: str = "",
+    show_routes: bool = True,
 ) -> Path:
     """Write a PNG of the map (m, map frame) with docks, staging poses, starts,
     a trajectory ``[(x, y, yaw), ...]``, the stack's ``believed`` poses and scan
@@ -63,10 +65,12 @@ def save_overview(
         ax.plot(t[:, 0], t[:, 1], color="tab:orange", lw=1.5, label="true trajectory")
     if len(believed):
         b = np.asarray(believed)
-        ax.plot(b[:, 0], b[:, 1], color="tab:blue", lw=0.8, ls="--", label="localization (scan matcher)")
+        ax.plot(b[:, 0], b[:, 1], color="tab:blue", lw=0.8, ls="--", label="the stack's belief")
+    if plan is not None and len(plan):
+        ax.plot(plan[:, 0], plan[:, 1], color="tab:green", lw=0.8, ls=":", label="global plan")
     if scan_points is not None and len(scan_points):
         ax.scatter(scan_points[:, 0], scan_points[:, 1], s=1.0, color="tab:green", label="lidar returns")
-    for name, pts in scenario.routes.items():
+    for name, pts in scenario.routes.items() if show_routes else ():
         p = np.asarray(pts)
         ax.plot(p[:, 0], p[:, 1], ls=":", lw=0.8, color="tab:purple")
         ax.annotate(f"route {name}", tuple(p[0]), fontsize=6, color="tab:purple")

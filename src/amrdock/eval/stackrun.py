@@ -89,8 +89,9 @@ def start_stack_run(
     """Build the simulation and host one stack per config.
 
     ``configs``: one config (hosted without a namespace), or name -> config (each
-    hosted under ``/<name>``). ``grid``: the map (default: the scenario's lidar-plane
-    map at 5 cm, what ``amrdock map export`` writes). ``rngs``: each stack's
+    hosted under ``/<name>``; the first one's mux drives the base). ``grid``: the
+    map (default: the scenario's lidar-plane map at 5 cm, what ``amrdock map
+    export`` writes). ``rngs``: each stack's
     randomness (default: children of ``seed``). ``timer``: a wall clock for the
     stacks' planner timings (benchmarks).
     """
@@ -116,6 +117,7 @@ def start_stack_run(
             namespace=f"/{name}" if name else "",
             start_s=session.scheduler.now_ns * 1e-9,
             timer=timer,
+            drives_base=i == 0,  # the first stack is in control; the others run beside it
         )
         host.add_stack(stack)
         stacks[name] = stack

@@ -139,6 +139,7 @@ def build_stack(
     namespace: str = "",
     start_s: float = 0.0,
     timer: Callable[[], float] | None = None,
+    drives_base: bool = True,
 ) -> Stack:
     """Build the stack for ``robot`` on the map ``grid`` (``map`` frame).
 
@@ -151,6 +152,8 @@ def build_stack(
         namespace: prefix of the stack's topics (``""`` or ``/name``).
         start_s: the clock at start (the EKF's initial time).
         timer: a wall clock for the planner's timing figures (benchmarks); ``None``: untimed.
+        drives_base: the mux's output is the robot's ``/cmd_vel`` (else it stays in the
+            namespace: a stack that runs beside the one in control).
     """
     if namespace and (not namespace.startswith("/") or namespace.endswith("/")):
         raise ConfigError(config.source, "namespace", f"must look like /name (got {namespace!r})")
@@ -209,6 +212,8 @@ def build_stack(
     robot_topics = (
         ROBOT_TOPICS | set(lidar_topics) | {config.ekf_filter_node.odom0, config.ekf_filter_node.imu0}
     )
+    if not drives_base:
+        robot_topics -= {"/cmd_vel"}
     return Stack(config, tf, by_name, namespace, frozenset(robot_topics))
 
 

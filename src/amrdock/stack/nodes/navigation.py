@@ -160,7 +160,9 @@ class NavigatorParams:
     up ``backup_distance_m`` at ``backup_speed_mps`` (if the costmap behind is
     clear) and replans; after ``max_recoveries`` it fails. Without
     ``progress_distance_m`` of progress in ``progress_timeout_s`` it fails too,
-    and any goal fails after ``goal_timeout_s``.
+    and any goal fails after ``goal_timeout_s``. Every ``replan_period_s`` a new plan
+    from the current pose replaces the one being followed when it is shorter than
+    ``replan_gain`` times what is left of it (a way that has cleared is taken).
     """
 
     transform_tolerance_s: float = field(default=0.3, metadata=rule(gt=0.0, le=5.0))
@@ -172,6 +174,8 @@ class NavigatorParams:
     progress_distance_m: float = field(default=0.2, metadata=rule(gt=0.0))
     progress_timeout_s: float = field(default=20.0, metadata=rule(gt=0.0))
     goal_timeout_s: float = field(default=600.0, metadata=rule(gt=0.0))
+    replan_period_s: float = field(default=2.0, metadata=rule(gt=0.0))
+    replan_gain: float = field(default=0.85, metadata=rule(gt=0.0, le=1.0))
 
 
 def global_costmap_params() -> CostmapParams:
@@ -212,6 +216,7 @@ class _Active:
     progress_ns: int = 0
     stopped: bool = False
     blocked_at: tuple[float, float] | None = None
+    planned_ns: int = 0
 
 
 class NavigationNode:
@@ -334,12 +339,17 @@ class NavigationNode:
 
     # -------------------------------------------------------------------- ticks
     def on_tick(self, now_ns: int) -> Outputs:
+        if self._active is None and not self._goal_queue:
+            self._pending_scans = []  # idle: the costmaps are brought up to date with the next goal
+            return []
         try:
             pose = self.tf.lookup_se2("map", "base_footprint", now_ns, tolerance_ns=self._tol_ns)
         except TfError as exc:
             if self._active is not None or self._goal_queue:
                 return self._abort_all(now_ns, NavErrorCode.TF_ERROR, f"no robot pose: {exc}")
             return []
+        if self._active is None:  # a new goal: plan on a current costmap
+            self._next_global_ns = self._next_local_ns = now_ns
         changed = self._update_costmaps(now_ns, pose)
         out: Outputs = []
         if self._goal_queue:
@@ -356,8 +366,11 @@ class NavigationNode:
             return out
         if (now_ns - act.start_ns) * 1e-9 > self.params.goal_timeout_s:
             return out + self._end(now_ns, GoalStatus.ABORTED, NavErrorCode.TIMEOUT, "goal timeout")
-        if changed and act.phase is NavPhase.FOLLOWING and self._path_blocked(pose, act):
-            out += self._plan(now_ns, pose)
+        if changed and act.phase is NavPhase.FOLLOWING:
+            if self._path_blocked(pose, act):
+                out += self._plan(now_ns, pose)
+            elif (now_ns - act.planned_ns) * 1e-9 >= self.params.replan_period_s:
+                out += self._maybe_shorter(now_ns, pose, act)
             if self._active is None:
                 return out
         if act.phase is NavPhase.WAITING:
@@ -429,7 +442,8 @@ class NavigationNode:
         except PlanningError as exc:
             if t0 is not None and self._timer is not None:
                 act.planner_ms.append((self._timer() - t0) * 1e3)
-            if not first and exc.code is not PlannerResultCode.GOAL_OUTSIDE_MAP:
+            outside = (PlannerResultCode.START_OUTSIDE_MAP, PlannerResultCode.GOAL_OUTSIDE_MAP)
+            if exc.code not in outside:
                 # something (a person, a pallet) is in the way right now: wait, back up, retry
                 act.blocked_at = act.blocked_at or (pose.x, pose.y)
                 act.phase = NavPhase.WAITING
@@ -440,8 +454,13 @@ class NavigationNode:
             act.planner_ms.append((self._timer() - t0) * 1e3)
         if first:
             act.first_path_m = float(np.linalg.norm(np.diff(path[:, :2], axis=0), axis=1).sum())
-        else:
-            act.replans += 1
+            act.replans -= 1  # the first plan is not a replan
+        return self._adopt(now_ns, act, path)
+
+    def _adopt(self, now_ns: int, act: _Active, path: F64) -> Outputs:
+        """Follow ``path`` from now on and publish it."""
+        act.replans += 1
+        act.planned_ns = now_ns
         act.path = path
         act.phase = NavPhase.FOLLOWING
         act.stopped = False
@@ -449,6 +468,27 @@ class NavigationNode:
         header = Header(Time.from_ns(now_ns), "map")
         msg = NavPath(header, tuple(PoseStamped(header, pose_from_se2(SE2(*p))) for p in path))
         return [("/plan", msg)]
+
+    def _remaining_m(self, pose: SE2, path: F64) -> float:
+        i0 = int(np.argmin(np.hypot(path[:, 0] - pose.x, path[:, 1] - pose.y)))
+        rest = path[i0:, :2]
+        return float(np.linalg.norm(np.diff(rest, axis=0), axis=1).sum()) + math.hypot(
+            rest[0, 0] - pose.x, rest[0, 1] - pose.y
+        )
+
+    def _maybe_shorter(self, now_ns: int, pose: SE2, act: _Active) -> Outputs:
+        """Take a new plan when it is clearly shorter than what is left of the current one."""
+        act.planned_ns = now_ns
+        if act.path is None:
+            return []
+        try:
+            cand = self.planner.create_plan(self.global_costmap.costmap, pose, act.handle.goal.pose)
+        except PlanningError:
+            return []
+        length = float(np.linalg.norm(np.diff(cand[:, :2], axis=0), axis=1).sum())
+        if length >= self.params.replan_gain * self._remaining_m(pose, act.path):
+            return []
+        return self._adopt(now_ns, act, cand)
 
     def _path_blocked(self, pose: SE2, act: _Active) -> bool:
         path = act.path
