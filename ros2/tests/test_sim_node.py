@@ -171,3 +171,15 @@ def test_fast_run_with_duration_ends_by_itself(ros_other_domain: Any, spawn: Any
     assert clock, "no /clock received"
     assert max(clock) == pytest.approx(5.0)
     assert len(clock) > 250, "a --fast run publishes every chunk too"
+
+
+def test_use_sim_time_nodes_follow_the_clock(sim: Any, ros: Any) -> None:
+    from rclpy.parameter import Parameter
+
+    ros.node.set_parameters([Parameter("use_sim_time", Parameter.Type.BOOL, True)])
+    clock: list[float] = []
+    ros.node.create_subscription(Clock, "/clock", lambda c: clock.append(_t(c.clock)), 50)
+    assert ros.spin_until(lambda: len(clock) >= 5, 20)
+    now = ros.node.get_clock().now().nanoseconds * 1e-9
+    assert abs(now - clock[-1]) < 0.5, "the node's ROS clock is the simulator's sim time"
+    assert now < 1e6, "sim time, not 1970+ wall time"
