@@ -579,3 +579,93 @@ register(
         timing_fields=frozenset({"update_ms"}),
     )
 )
+
+
+# ---- approach
+def _approach_units(config: RunConfig) -> list[tuple[str, str, str, int]]:
+    from amrdock.eval.bench_approach import approach_units  # noqa: PLC0415
+
+    return approach_units(config.trials)
+
+
+@lru_cache(maxsize=2)
+def _approach_grid(config: RunConfig) -> OccupancyGrid:
+    """The robot's map of the scenario (what ``amrdock map export`` writes), once per process."""
+    from amrdock.description import load_robot  # noqa: PLC0415
+    from amrdock.sim.mapping import world_map  # noqa: PLC0415
+    from amrdock.sim.world import build_world  # noqa: PLC0415
+
+    sc = _need_scenario(config)
+    return world_map(build_world(sc, load_robot(sc.robot)), sc.world.size)
+
+
+def _approach_check(config: RunConfig) -> None:
+    from amrdock.eval.bench_approach import STARTS  # noqa: PLC0415
+    from amrdock.stack.config import load_stack_config  # noqa: PLC0415
+
+    load_stack_config(config.params or "amr-v1")  # a bad --params fails before any trial
+    sc = _need_scenario(config)
+    missing = [s for s in STARTS if s not in sc.starts]
+    if missing:
+        raise ConfigError(sc.id, "starts", f"bench approach needs the starts {', '.join(missing)}")
+
+
+def _approach_trial(config: RunConfig, index: int) -> TrialResult:
+    from amrdock.eval.bench_approach import run_approach_trial  # noqa: PLC0415
+
+    start, method, condition, k = _approach_units(config)[index]
+    return run_approach_trial(
+        _need_scenario(config),
+        _approach_grid(config),
+        start=start,
+        method=method,
+        condition=condition,
+        seed=config.seed + k,
+        params=config.params,
+    )
+
+
+def _approach_rows(config: RunConfig, results: Sequence[TrialResult], report_dir: Path | None) -> Rows:
+    from amrdock.eval.bench_approach import approach_rows  # noqa: PLC0415
+
+    return approach_rows(results)
+
+
+def _approach_describe(config: RunConfig, index: int, result: TrialResult) -> str:
+    start, method, condition, k = _approach_units(config)[index]
+    ok = "ok" if result["success"] else f"FAILED ({result['error_code']}: {result['error_msg']})"
+    return (
+        f"{start} {method} {condition} #{k + 1}: {ok} {result['time_s']:.1f} s"
+        f" (bound {result['bound_s']:.1f} s), final {result['final_pos_err_cm']:.2f} cm"
+        f" {result['final_yaw_err_deg']:.2f} deg, collisions {result['collisions']}"
+    )
+
+
+def _approach_summary(rows: Rows) -> dict[str, Any]:
+    ours = [r for r in rows if r["method"] == "amrdock"]
+    static = [r for r in ours if r["condition"] == "static"]
+    return {
+        "amrdock_success_rate": min((r["success_rate"] for r in ours), default=0.0),
+        "amrdock_max_final_pos_err_cm": max((r["final_pos_err_cm"]["max"] for r in ours), default=0.0),
+        "amrdock_max_final_yaw_err_deg": max((r["final_yaw_err_deg"]["max"] for r in ours), default=0.0),
+        "amrdock_max_static_ratio": max((r["ratio"]["max"] for r in static), default=0.0),
+        "collisions": sum(r["collisions"] for r in rows),
+    }
+
+
+register(
+    Experiment(
+        name="approach",
+        help="navigate from the thesis's table-1 starts to the staging pose, stack in the loop",
+        trial=_approach_trial,
+        aggregate=_approach_rows,
+        default_trials=3,
+        default_scenario="warehouse-v1",
+        trial_count=lambda c: len(_approach_units(c)),
+        describe=_approach_describe,
+        summarize=_approach_summary,
+        flags=frozenset({"--params"}),
+        check=_approach_check,
+        timing_fields=frozenset({"planner_ms"}),
+    )
+)

@@ -355,31 +355,62 @@ class GroundTruth:
 
 
 class Mannequins:
-    """Walks the scenario's mannequins along their waypoint loops (mocap bodies)."""
+    """Walks the scenario's mannequins along their waypoint loops (mocap bodies).
 
-    def __init__(self, sim: Simulator, rate_hz: float = 50.0) -> None:
+    People do not walk into a robot: a walker whose next step would bring it within
+    ``courtesy_m`` of the robot's footprint (while getting closer) waits where it is,
+    and walks on once the robot has moved out of its way.
+    """
+
+    def __init__(self, sim: Simulator, rate_hz: float = 50.0, *, courtesy_m: float = 0.3) -> None:
         self.name = "mannequins"
         self.sim = sim
         self.period_ns = round(1e9 / rate_hz)
+        self.courtesy_m = courtesy_m
         self._walkers = [
-            (i, np.array([m.center, *m.waypoints], dtype=np.float64), m.speed_mps)
+            (i, np.array([m.center, *m.waypoints], dtype=np.float64), m.speed_mps, m.radius_m)
             for i, m in enumerate(sim.scenario.world.mannequins)
             if m.waypoints and m.speed_mps > 0
         ]
+        self._s = [0.0 for _ in self._walkers]  # arc length walked along each loop (m)
+        self._last_ns: int | None = None
+        hx, hy = sim.robot.length_m / 2.0, sim.robot.width_m / 2.0
+        self._half = (hx, hy)
+
+    def _gap(self, p: np.ndarray) -> float:
+        """Distance (m) from ``p`` (map) to the robot's footprint rectangle (true pose)."""
+        pose = self.sim.true_pose()
+        c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+        dx, dy = p[0] - pose.x, p[1] - pose.y
+        lx, ly = c * dx + s * dy, -s * dx + c * dy
+        ex, ey = max(abs(lx) - self._half[0], 0.0), max(abs(ly) - self._half[1], 0.0)
+        return math.hypot(ex, ey)
+
+    @staticmethod
+    def _at(loop: np.ndarray, seg: np.ndarray, s: float) -> np.ndarray:
+        cum = np.cumsum(seg)
+        k = min(int(np.searchsorted(cum, s, side="right")), seg.shape[0] - 1)
+        s0 = float(cum[k - 1]) if k > 0 else 0.0
+        f = (s - s0) / seg[k] if seg[k] > 0 else 0.0
+        out: np.ndarray = loop[k] + f * (loop[k + 1] - loop[k])
+        return out
 
     def tick(self, now_ns: int) -> None:
-        t = now_ns * 1e-9
-        for i, pts, speed in self._walkers:
+        dt = 0.0 if self._last_ns is None else (now_ns - self._last_ns) * 1e-9
+        self._last_ns = now_ns
+        for j, (i, pts, speed, radius) in enumerate(self._walkers):
             loop = np.vstack([pts, pts[:1]])
             seg = np.linalg.norm(np.diff(loop, axis=0), axis=1)
             total = float(seg.sum())
-            s = (t * speed) % total
-            k = int(np.searchsorted(np.cumsum(seg), s, side="right"))
-            k = min(k, seg.shape[0] - 1)
-            s0 = float(np.cumsum(seg)[k - 1]) if k > 0 else 0.0
-            f = (s - s0) / seg[k] if seg[k] > 0 else 0.0
-            p = loop[k] + f * (loop[k + 1] - loop[k])
-            self.sim.set_mocap(i, float(p[0]), float(p[1]))
+            here = self._at(loop, seg, self._s[j] % total)
+            s_next = self._s[j] + speed * dt
+            nxt = self._at(loop, seg, s_next % total)
+            g_next = self._gap(nxt)
+            if g_next - radius < self.courtesy_m and g_next < self._gap(here):
+                nxt = here  # wait for the robot
+            else:
+                self._s[j] = s_next
+            self.sim.set_mocap(i, float(nxt[0]), float(nxt[1]))
 
 
 class CmdVelSink:

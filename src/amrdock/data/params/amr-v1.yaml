@@ -16,3 +16,19 @@ amcl:
     z_hit: 0.9
     z_rand: 0.1
     field_interpolation: true
+# navigation: keep the planned path clear of the protective fields' side margin where there is room
+global_costmap:
+  ros__parameters:
+    inflation_layer:
+      inflation_radius: 1.2
+      cost_scaling_factor: 3.0
+    obstacle_layer:  # plan around what the lidars see well ahead (nav2: 2.5 / 3.0 m)
+      obstacle_max_range: 5.0
+      raytrace_max_range: 6.0
+planner_server:
+  ros__parameters:
+    cost_travel_multiplier: 3.0
+controller_server:
+  ros__parameters:
+    AmrdockFollowPath:
+      yaw_blend_dist: 2.0  # turn to the goal's heading while braking (m of path)

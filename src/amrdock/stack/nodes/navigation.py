@@ -340,8 +340,7 @@ class NavigationNode:
     # -------------------------------------------------------------------- ticks
     def on_tick(self, now_ns: int) -> Outputs:
         if self._active is None and not self._goal_queue:
-            self._pending_scans = []  # idle: the costmaps are brought up to date with the next goal
-            return []
+            return []  # idle: the costmaps are brought up to date (the last scans) with the next goal
         try:
             pose = self.tf.lookup_se2("map", "base_footprint", now_ns, tolerance_ns=self._tol_ns)
         except TfError as exc:
