@@ -33,6 +33,8 @@ CORE = (
 _OUTER = ("amrdock.sim", "amrdock.eval", "amrdock.cli", "amrdock.runtime", "amrdock.config.scenario")
 FORBIDDEN: dict[str, tuple[str, ...]] = {
     **dict.fromkeys(CORE, _OUTER),
+    # the stack (nodes, TF, assembly) is hosted by runtime and by ros2/: it never sees the simulator
+    "stack": _OUTER,
     "runtime": ("amrdock.sim",),
     "sim": ("amrdock.eval",),
 }

@@ -110,6 +110,47 @@ def _free_extent(grid: OccupancyGrid, p: F64, direction: float, max_m: float) ->
     return float(min(r, max_m))
 
 
+class NotApplicableError(Exception):
+    """A condition that cannot be staged for this start (e.g. no room for a blocking pallet)."""
+
+
+def _crossing_point(path: F64) -> tuple[F64, float]:
+    """Where the person crosses: 45 % along the path, but at least 1.5 m from both ends when the
+    path is long enough (else its middle)."""
+    total = float(np.linalg.norm(np.diff(path[:, :2], axis=0), axis=1).sum())
+    frac = min(max(0.45, 1.5 / total), 1.0 - 1.5 / total) if total > 3.0 else 0.5
+    return _at_fraction(path, frac)
+
+
+def _blocked(scenario: Scenario, path: F64, start: SE2, goal: SE2) -> tuple[Scenario, dict[str, Any]]:
+    """A pallet (1.2 x 0.8 m, across the path) on the planned path, at the first of 50, 40, 60,
+    30, 70 % of its length that leaves a way around, clear of the start and the goal (shifted
+    sideways off the path by up to 0.6 m where the path is too short for that)."""
+    w = scenario.world
+    robot = load_robot(scenario.robot)
+    for lateral in (0.0, 0.3, 0.6):
+        for frac in (0.5, 0.4, 0.6, 0.3, 0.7):
+            p, heading = _at_fraction(path, frac)
+            c = p + lateral * np.array([-math.sin(heading), math.cos(heading)])
+            if min(math.hypot(c[0] - q.x, c[1] - q.y) for q in (start, goal)) < 1.4:
+                continue
+            pallet = Box(
+                name="blocking_pallet",
+                center=(float(c[0]), float(c[1])),
+                size=(1.2, 0.8, 1.1),
+                yaw_deg=math.degrees(heading) + 90.0,  # across the path
+                kind=ObstacleKind.PALLET,
+            )
+            sc = replace(scenario, world=replace(w, boxes=(*w.boxes, pallet)))
+            truth = world_map(build_world(sc, robot), sc.world.size)
+            try:
+                _plan(sc, truth, start, goal)
+            except PlanningError:
+                continue
+            return sc, {"pallet": [float(c[0]), float(c[1])], "fraction": frac, "lateral_m": lateral}
+    raise NotApplicableError("the path is too short for a pallet between start and goal with a way around it")
+
+
 def condition_scenario(
     scenario: Scenario, grid: OccupancyGrid, start: SE2, goal: SE2, condition: str
 ) -> tuple[Scenario, dict[str, Any]]:
@@ -119,7 +160,7 @@ def condition_scenario(
     path = _plan(scenario, grid, start, goal)
     w = scenario.world
     if condition == "people":
-        p, heading = _at_fraction(path, 0.45)
+        p, heading = _crossing_point(path)
         n = heading + math.pi / 2
         a = _free_extent(grid, p, n, 3.0) - 0.4
         b = _free_extent(grid, p, n + math.pi, 3.0) - 0.4
@@ -132,24 +173,7 @@ def condition_scenario(
             "crosser": [list(ends[0]), list(ends[1])]
         }
     if condition == "blocked":
-        for frac in (0.5, 0.4, 0.6, 0.3, 0.7):
-            p, heading = _at_fraction(path, frac)
-            pallet = Box(
-                name="blocking_pallet",
-                center=(float(p[0]), float(p[1])),
-                size=(1.2, 0.8, 1.1),
-                yaw_deg=math.degrees(heading) + 90.0,  # across the path
-                kind=ObstacleKind.PALLET,
-            )
-            sc = replace(scenario, world=replace(w, boxes=(*w.boxes, pallet)))
-            robot = load_robot(sc.robot)
-            truth = world_map(build_world(sc, robot), sc.world.size)
-            try:
-                _plan(sc, truth, start, goal)
-            except PlanningError:
-                continue
-            return sc, {"pallet": [float(p[0]), float(p[1])], "fraction": frac}
-        raise PlanningError.__new__(PlanningError)  # pragma: no cover (every start has room)
+        return _blocked(scenario, path, start, goal)
     raise ValueError(f"unknown condition {condition!r} (known: {', '.join(CONDITIONS)})")
 
 
@@ -215,7 +239,10 @@ def run_approach_trial(
     start_pose = scenario.start_pose(start)
     dock = scenario.dock()
     goal = scenario.staging_in_map(dock.id)
-    sc, added = condition_scenario(scenario, grid, start_pose, goal, condition)
+    try:
+        sc, added = condition_scenario(scenario, grid, start_pose, goal, condition)
+    except NotApplicableError as exc:
+        return {"start": start, "method": method, "condition": condition, "skipped": str(exc)}
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(7,)))
     exy = rng.normal(0.0, 0.05, 2)
     err = SE2(float(exy[0]), float(exy[1]), math.radians(float(rng.normal(0.0, 1.0))))
@@ -296,13 +323,22 @@ def run_approach_trial(
 def approach_rows(results: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
     """One row per ``start`` x ``method`` x ``condition`` (contract keys)."""
     groups: dict[tuple[str, str, str], list[Mapping[str, Any]]] = {}
+    skipped: dict[tuple[str, str, str], str] = {}
     for r in results:
-        groups.setdefault((r["start"], r["method"], r["condition"]), []).append(r)
-    rows = []
+        key = (r["start"], r["method"], r["condition"])
+        if "skipped" in r:
+            skipped[key] = str(r["skipped"])
+            continue
+        groups.setdefault(key, []).append(r)
+    rows: list[dict[str, Any]] = [
+        {"start": s, "method": m, "condition": c, "trials": 0, "skipped": why}
+        for (s, m, c), why in skipped.items()
+        if (s, m, c) not in groups
+    ]
     for (start, method, condition), rs in groups.items():
         row: dict[str, Any] = {"start": start, "method": method, "condition": condition, "trials": len(rs)}
         row["success_rate"] = sum(bool(r["success"]) for r in rs) / len(rs)
-        for key in (
+        for field_name in (
             "path_m",
             "time_s",
             "bound_s",
@@ -311,7 +347,7 @@ def approach_rows(results: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
             "final_yaw_err_deg",
             "thesis_time_s",
         ):
-            row[key] = distribution([float(r[key]) for r in rs])
+            row[field_name] = distribution([float(r[field_name]) for r in rs])
         row["collisions"] = int(sum(int(r["collisions"]) for r in rs))
         row["min_clearance_m"] = float(min(float(r["min_clearance_m"]) for r in rs))
         row["protective_stops"] = int(sum(int(r["protective_stops"]) for r in rs))

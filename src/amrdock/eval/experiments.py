@@ -633,6 +633,8 @@ def _approach_rows(config: RunConfig, results: Sequence[TrialResult], report_dir
 
 def _approach_describe(config: RunConfig, index: int, result: TrialResult) -> str:
     start, method, condition, k = _approach_units(config)[index]
+    if "skipped" in result:
+        return f"{start} {method} {condition} #{k + 1}: not applicable ({result['skipped']})"
     ok = "ok" if result["success"] else f"FAILED ({result['error_code']}: {result['error_msg']})"
     return (
         f"{start} {method} {condition} #{k + 1}: {ok} {result['time_s']:.1f} s"
@@ -642,14 +644,14 @@ def _approach_describe(config: RunConfig, index: int, result: TrialResult) -> st
 
 
 def _approach_summary(rows: Rows) -> dict[str, Any]:
-    ours = [r for r in rows if r["method"] == "amrdock"]
+    ours = [r for r in rows if r["method"] == "amrdock" and r["trials"]]
     static = [r for r in ours if r["condition"] == "static"]
     return {
         "amrdock_success_rate": min((r["success_rate"] for r in ours), default=0.0),
         "amrdock_max_final_pos_err_cm": max((r["final_pos_err_cm"]["max"] for r in ours), default=0.0),
         "amrdock_max_final_yaw_err_deg": max((r["final_yaw_err_deg"]["max"] for r in ours), default=0.0),
         "amrdock_max_static_ratio": max((r["ratio"]["max"] for r in static), default=0.0),
-        "collisions": sum(r["collisions"] for r in rows),
+        "collisions": sum(r.get("collisions", 0) for r in rows),
     }
 
 

@@ -359,20 +359,25 @@ class Mannequins:
 
     People do not walk into a robot: a walker whose next step would bring it within
     ``courtesy_m`` of the robot's footprint (while getting closer) waits where it is,
-    and walks on once the robot has moved out of its way.
+    and walks on once the robot has moved out of its way; after ``patience_s`` of
+    waiting it turns back (walks its loop the other way).
     """
 
-    def __init__(self, sim: Simulator, rate_hz: float = 50.0, *, courtesy_m: float = 0.3) -> None:
+    def __init__(
+        self, sim: Simulator, rate_hz: float = 50.0, *, courtesy_m: float = 0.3, patience_s: float = 2.0
+    ) -> None:
         self.name = "mannequins"
         self.sim = sim
         self.period_ns = round(1e9 / rate_hz)
-        self.courtesy_m = courtesy_m
+        self.courtesy_m, self.patience_s = courtesy_m, patience_s
         self._walkers = [
             (i, np.array([m.center, *m.waypoints], dtype=np.float64), m.speed_mps, m.radius_m)
             for i, m in enumerate(sim.scenario.world.mannequins)
             if m.waypoints and m.speed_mps > 0
         ]
         self._s = [0.0 for _ in self._walkers]  # arc length walked along each loop (m)
+        self._dir = [1.0 for _ in self._walkers]  # +1 along the loop, -1 back
+        self._waited = [0.0 for _ in self._walkers]  # s spent waiting for the robot
         self._last_ns: int | None = None
         hx, hy = sim.robot.length_m / 2.0, sim.robot.width_m / 2.0
         self._half = (hx, hy)
@@ -403,13 +408,16 @@ class Mannequins:
             seg = np.linalg.norm(np.diff(loop, axis=0), axis=1)
             total = float(seg.sum())
             here = self._at(loop, seg, self._s[j] % total)
-            s_next = self._s[j] + speed * dt
+            s_next = self._s[j] + self._dir[j] * speed * dt
             nxt = self._at(loop, seg, s_next % total)
             g_next = self._gap(nxt)
             if g_next - radius < self.courtesy_m and g_next < self._gap(here):
                 nxt = here  # wait for the robot
+                self._waited[j] += dt
+                if self._waited[j] > self.patience_s:
+                    self._dir[j], self._waited[j] = -self._dir[j], 0.0
             else:
-                self._s[j] = s_next
+                self._s[j], self._waited[j] = s_next, 0.0
             self.sim.set_mocap(i, float(nxt[0]), float(nxt[1]))
 
 
