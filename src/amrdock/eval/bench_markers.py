@@ -8,7 +8,8 @@ contact pose):
   time; each trial jitters the pose by up to 1 cm and 0.5 deg.
 * ``moving``: the robot drives away from 1 m to 2.5 m along a line at 10 deg
   to the dock's axis at 0.3 m/s (omni base, yaw held toward the dock), driven
-  by a follower on ground truth (a benchmark driver, not part of the stack);
+  by a scripted driver on ground truth (:class:`amrdock.sim.driver.LineDriver`,
+  through ``/cmd_vel``, not part of the stack);
   each trial shifts the line sideways by up to 1 cm.
 
 Docks: ``default`` (``benchmark_room-v1``) and ``thesis_single``
@@ -51,7 +52,7 @@ from amrdock.description import load_robot
 from amrdock.eval.stats import distribution
 from amrdock.geometry.se2 import SE2, wrap_angle
 from amrdock.geometry.se3 import SE3
-from amrdock.messages import Image
+from amrdock.messages import Image, PoseStamped
 from amrdock.perception.camera import PinholeCamera
 from amrdock.perception.dock_pose import DockPoseParams, FilterKind
 from amrdock.perception.docks import dock_database_from_scenario
@@ -63,8 +64,10 @@ from amrdock.perception.pipeline import (
     Ros2ArucoBaseline,
 )
 from amrdock.perception.pose import marker_yaw_in_camera
+from amrdock.sim.driver import LineDriver
 from amrdock.sim.session import make_session
-from amrdock.sim.simulator import SimOptions, Simulator
+from amrdock.sim.simulator import SimOptions
+from amrdock.stack.tf import se2_of
 
 __all__ = [
     "DOCKS",
@@ -97,44 +100,6 @@ def _make_method(name: str, sc: Scenario) -> DockPerception:
         name
     ]
     return MarkerDockPipeline(dtype, cam, mount, PipelineParams(dock=DockPoseParams(filter=filt)))
-
-
-class _LineDriver:
-    """Drives base_footprint along ``origin + s * direction`` (map) from its start outward at
-    ``speed_mps`` with cross-track correction, yaw toward ``look_at``; stops at ``s_end``."""
-
-    def __init__(
-        self, sim: Simulator, origin: SE2, direction_rad: float, s_end: float, look_at: tuple[float, float]
-    ) -> None:
-        self.name = "line_driver"
-        self.sim = sim
-        self.origin = origin
-        self.dir = direction_rad
-        self.s_end = s_end
-        self.look_at = look_at
-        self.done = False
-        self.period_ns = 20_000_000
-
-    def s_now(self) -> float:
-        p = self.sim.true_pose()
-        return (p.x - self.origin.x) * math.cos(self.dir) + (p.y - self.origin.y) * math.sin(self.dir)
-
-    def tick(self, now_ns: int) -> None:
-        p = self.sim.true_pose()
-        s = self.s_now()
-        if s >= self.s_end:
-            self.done = True
-            self.sim.set_cmd_vel(0.0, 0.0, 0.0)
-            return
-        ux, uy = math.cos(self.dir), math.sin(self.dir)
-        ex, ey = p.x - self.origin.x, p.y - self.origin.y
-        cross = -ex * uy + ey * ux  # left of the line > 0
-        vx_w = SPEED_MPS * ux - 1.5 * cross * (-uy)
-        vy_w = SPEED_MPS * uy - 1.5 * cross * ux
-        c, sn = math.cos(p.yaw), math.sin(p.yaw)
-        yaw_des = math.atan2(self.look_at[1] - p.y, self.look_at[0] - p.x)
-        wz = 2.0 * wrap_angle(yaw_des - p.yaw)
-        self.sim.set_cmd_vel(c * vx_w + sn * vy_w, -sn * vx_w + c * vy_w, wz)
 
 
 @dataclass
@@ -251,11 +216,27 @@ def _run_one(
     markers = _markers_in_map(sc)
     runs: dict[str, tuple[list[float], list[float]]] = {name: ([], []) for name in accs}
     sim = session.sim
+    optical_in_base = sim.robot.camera.optical_in_base
+    images: dict[int, Image] = {}
 
-    def on_image(msg: Image) -> None:
+    def on_image(msg: object) -> None:
+        assert isinstance(msg, Image)
+        images[msg.header.stamp.to_ns()] = msg
+
+    def on_camera_truth(msg: object) -> None:
+        """A probe: the true optical pose of the frame just published; the true base pose
+        follows from the fixed camera mount (perception alone is measured)."""
+        assert isinstance(msg, PoseStamped)
+        image = images.pop(msg.header.stamp.to_ns(), None)
+        if image is None:
+            return
+        q, t = msg.pose.orientation, msg.pose.position
+        cam_in_map = SE3.from_quat((t.x, t.y, t.z), np.array([q.x, q.y, q.z, q.w]))
+        base = se2_of(cam_in_map * optical_in_base.inverse())
+        process(image, base, cam_in_map)
+
+    def process(msg: Image, base: SE2, cam_in_map: SE3) -> None:
         now_s = msg.header.stamp.to_s()
-        base = sim.true_pose()
-        cam_in_map = sim.camera_optical_in_map()
         for name, method in methods.items():
             t0 = time.perf_counter()
             res = method.process(msg.data, now_s=now_s, base_in_fixed=base)
@@ -272,12 +253,21 @@ def _run_one(
                 run_yaw=ry,
             )
 
-    session.bus.subscribe("/camera/image_raw", on_image)  # type: ignore[arg-type]
+    session.bus.subscribe("/camera/image_raw", on_image)
+    session.bus.subscribe("/ground_truth/camera_pose", on_camera_truth, privileged=True)
     try:
         if condition == "static":
             session.scheduler.run_for(static_s)
         else:
-            driver = _LineDriver(sim, origin, direction, END_M, (dock.x, dock.y))
+            driver = LineDriver(
+                sim,
+                session.bus,
+                origin=origin,
+                direction_rad=direction,
+                s_end=END_M,
+                look_at=(dock.x, dock.y),
+                speed_mps=SPEED_MPS,
+            )
             session.scheduler.add(driver, period_ns=driver.period_ns)
             for _ in range(200):  # at most 20 s
                 session.scheduler.run_for(0.1)

@@ -8,7 +8,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from amrdock.geometry.se2 import wrap_angle
+from amrdock.geometry.se2 import SE2, wrap_angle
 from amrdock.messages import Twist, Vector3
 from amrdock.runtime.bus import Bus
 from amrdock.sim.simulator import Simulator
@@ -91,3 +91,49 @@ class RouteDriver:
     def _advance(self) -> None:
         self.leg += 1
         self.done = self.leg >= len(self.waypoints) - 1
+
+
+class LineDriver:
+    """Drives ``base_footprint`` along ``origin + s * direction`` (map) outward from where it
+    stands at ``speed_mps`` with a cross-track correction, yaw toward ``look_at`` (map), and
+    stops at ``s_end`` (m); publishes a Twist on ``topic`` (a benchmark fixture on ground truth)."""
+
+    def __init__(
+        self,
+        sim: Simulator,
+        bus: Bus,
+        *,
+        origin: SE2,
+        direction_rad: float,
+        s_end: float,
+        look_at: tuple[float, float],
+        speed_mps: float = 0.3,
+        rate_hz: float = 50.0,
+        topic: str = "/cmd_vel",
+    ) -> None:
+        self.name = "line_driver"
+        self.sim, self.bus, self.topic = sim, bus, topic
+        self.origin, self.dir, self.s_end, self.look_at = origin, direction_rad, s_end, look_at
+        self.speed = speed_mps
+        self.done = False
+        self.period_ns = round(1e9 / rate_hz)
+        bus.advertise(topic, Twist)
+
+    def _publish(self, vx: float, vy: float, wz: float) -> None:
+        self.bus.publish(self.topic, Twist(Vector3(vx, vy, 0.0), Vector3(0.0, 0.0, wz)))
+
+    def tick(self, now_ns: int) -> None:
+        p = self.sim.true_pose()
+        ux, uy = math.cos(self.dir), math.sin(self.dir)
+        ex, ey = p.x - self.origin.x, p.y - self.origin.y
+        if ex * ux + ey * uy >= self.s_end:
+            self.done = True
+            self._publish(0.0, 0.0, 0.0)
+            return
+        cross = -ex * uy + ey * ux  # left of the line > 0
+        vx_w = self.speed * ux - 1.5 * cross * (-uy)
+        vy_w = self.speed * uy - 1.5 * cross * ux
+        c, sn = math.cos(p.yaw), math.sin(p.yaw)
+        yaw_des = math.atan2(self.look_at[1] - p.y, self.look_at[0] - p.x)
+        wz = 2.0 * wrap_angle(yaw_des - p.yaw)
+        self._publish(c * vx_w + sn * vy_w, -sn * vx_w + c * vy_w, wz)
