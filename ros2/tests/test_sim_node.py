@@ -179,7 +179,8 @@ def test_use_sim_time_nodes_follow_the_clock(sim: Any, ros: Any) -> None:
     ros.node.set_parameters([Parameter("use_sim_time", Parameter.Type.BOOL, True)])
     clock: list[float] = []
     ros.node.create_subscription(Clock, "/clock", lambda c: clock.append(_t(c.clock)), 50)
-    assert ros.spin_until(lambda: len(clock) >= 5, 20)
+    # the node's time source has its own /clock subscription: wait until it has heard one too
+    assert ros.spin_until(lambda: len(clock) >= 5 and ros.node.get_clock().now().nanoseconds > 0, 20)
     now = ros.node.get_clock().now().nanoseconds * 1e-9
     assert abs(now - clock[-1]) < 0.5, "the node's ROS clock is the simulator's sim time"
     assert now < 1e6, "sim time, not 1970+ wall time"
