@@ -357,8 +357,9 @@ class GroundTruth:
 class Mannequins:
     """Walks the scenario's mannequins along their waypoint loops (mocap bodies).
 
-    People do not walk into a robot: a walker whose next step would bring it within
-    ``courtesy_m`` of the robot's footprint (while getting closer) waits where it is,
+    People do not walk into a robot: a walker whose next step would be within
+    ``courtesy_m`` of the robot's footprint, now or where the robot will be within
+    1.5 s at its current twist, and not further from it, waits where it is,
     and walks on once the robot has moved out of its way; after ``patience_s`` of
     waiting it turns back (walks its loop the other way).
     """
@@ -382,9 +383,13 @@ class Mannequins:
         hx, hy = sim.robot.length_m / 2.0, sim.robot.width_m / 2.0
         self._half = (hx, hy)
 
-    def _gap(self, p: np.ndarray) -> float:
-        """Distance (m) from ``p`` (map) to the robot's footprint rectangle (true pose)."""
+    def _gap(self, p: np.ndarray, ahead_s: float = 0.0) -> float:
+        """Distance (m) from ``p`` (map) to the robot's footprint rectangle (true pose, or where
+        its true twist takes it in ``ahead_s``)."""
         pose = self.sim.true_pose()
+        if ahead_s > 0.0:
+            tw = self.sim.true_twist()
+            pose = pose * se2_exp(float(tw[0]), float(tw[1]), float(tw[2]), ahead_s)
         c, s = math.cos(pose.yaw), math.sin(pose.yaw)
         dx, dy = p[0] - pose.x, p[1] - pose.y
         lx, ly = c * dx + s * dy, -s * dx + c * dy
@@ -411,7 +416,12 @@ class Mannequins:
             s_next = self._s[j] + self._dir[j] * speed * dt
             nxt = self._at(loop, seg, s_next % total)
             g_next = self._gap(nxt)
-            if g_next - radius < self.courtesy_m and g_next < self._gap(here):
+            # nor do they step in front of a moving one: where it will be in the next 1.5 s counts
+            g_ahead = min(self._gap(nxt, t) for t in (0.5, 1.0, 1.5))
+            closing = g_next <= self._gap(here) + 1e-6 or g_ahead <= min(
+                self._gap(here, t) for t in (0.5, 1.0, 1.5)
+            )
+            if min(g_next, g_ahead) - radius < self.courtesy_m and closing:
                 nxt = here  # wait for the robot
                 self._waited[j] += dt
                 if self._waited[j] > self.patience_s:
