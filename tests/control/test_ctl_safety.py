@@ -118,7 +118,7 @@ def test_plant_stops_within_the_braking_distance(v: float) -> None:
 
 
 def test_limit_twist_scales_uniformly_and_is_idempotent() -> None:
-    r = ProtectiveField().update(np.array([[2.2, 0.0]]), FAST, 0.0)
+    r = ProtectiveField().update(np.array([[2.9, 0.0]]), FAST, 0.0)  # beyond the stop zone, in the slow one
     assert r.violated is FieldKind.SLOW
     t = limit_twist(Twist2D(1.2, 0.2, 0.5), r, max_vel_x=1.2, max_vel_y=0.5, max_rot_vel=1.0)
     scale = ProtectiveFieldParams().slow_speed_scale

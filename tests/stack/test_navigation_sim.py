@@ -106,7 +106,9 @@ def test_a_pallet_on_the_path_is_replanned_around(room: Scenario) -> None:
     final = truth.latest
     run.close()
     assert h.status is GoalStatus.SUCCEEDED, h.result
-    assert h.result is not None and h.result.replans >= 1
+    # the pallet is not in the map: the plan went around it once the lidars saw it
+    assert h.result is not None and (h.result.replans >= 1 or h.result.path_m > 6.0)
+    assert max(abs(y - 4.0) for _, y, _ in truth.path) > 0.6
     assert collisions == 0
     goal = sc.staging_in_map(sc.dock().id)
     assert final is not None and math.hypot(final.x - goal.x, final.y - goal.y) < 0.015

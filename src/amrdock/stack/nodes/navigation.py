@@ -52,6 +52,7 @@ from amrdock.navigation import (
     footprint_cost,
     local_costmap_params,
 )
+from amrdock.navigation.corners import round_corners
 from amrdock.stack.action import ActionServer, GoalHandle, GoalStatus
 from amrdock.stack.node import NodeSpec, Outputs, Port
 from amrdock.stack.tf import TfError, TransformLookup
@@ -163,6 +164,9 @@ class NavigatorParams:
     and any goal fails after ``goal_timeout_s``. Every ``replan_period_s`` a new plan
     from the current pose replaces the one being followed when it is shorter than
     ``replan_gain`` times what is left of it (a way that has cleared is taken).
+    ``round_corners`` replaces the plan's vertices by clear arcs
+    (:func:`~amrdock.navigation.corners.round_corners`), so that a follower need not stop
+    at them.
     """
 
     transform_tolerance_s: float = field(default=0.3, metadata=rule(gt=0.0, le=5.0))
@@ -176,6 +180,7 @@ class NavigatorParams:
     goal_timeout_s: float = field(default=600.0, metadata=rule(gt=0.0))
     replan_period_s: float = field(default=2.0, metadata=rule(gt=0.0))
     replan_gain: float = field(default=0.85, metadata=rule(gt=0.0, le=1.0))
+    round_corners: bool = True
 
 
 def global_costmap_params() -> CostmapParams:
@@ -457,7 +462,9 @@ class NavigationNode:
         return self._adopt(now_ns, act, path)
 
     def _adopt(self, now_ns: int, act: _Active, path: F64) -> Outputs:
-        """Follow ``path`` from now on and publish it."""
+        """Follow ``path`` (its corners rounded where the costmap allows) from now on and publish it."""
+        if self.params.round_corners:
+            path = round_corners(path, self.global_costmap.costmap)
         act.replans += 1
         act.planned_ns = now_ns
         act.path = path
