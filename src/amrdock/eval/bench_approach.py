@@ -37,20 +37,19 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import ndimage
 
 from amrdock.config.scenario import Box, Mannequin, ObstacleKind, Scenario
 from amrdock.control import time_optimal_bound
 from amrdock.description import load_robot
-from amrdock.eval.probes import TruthTrack
+from amrdock.eval.probes import ClearanceProbe, TruthTrack
 from amrdock.eval.stackrun import publish_initial_pose, start_stack_run
 from amrdock.eval.stats import distribution
 from amrdock.geometry.se2 import SE2, wrap_angle
-from amrdock.maps.grid import OCCUPIED, OccupancyGrid
+from amrdock.maps.grid import OccupancyGrid
 from amrdock.messages import NavPath
 from amrdock.navigation import GridPlanner, LayeredCostmap, PlanningError
 from amrdock.sim.mapping import world_map
-from amrdock.sim.simulator import SimOptions, Simulator
+from amrdock.sim.simulator import SimOptions
 from amrdock.sim.world import build_world
 from amrdock.stack.action import GoalStatus
 from amrdock.stack.config import StackConfig, load_stack_config
@@ -175,43 +174,6 @@ def condition_scenario(
     if condition == "blocked":
         return _blocked(scenario, path, start, goal)
     raise ValueError(f"unknown condition {condition!r} (known: {', '.join(CONDITIONS)})")
-
-
-class ClearanceProbe:
-    """Ground truth: the smallest distance (m) from the true footprint to any static obstacle of
-    the world (2.5 cm grid over the robot's body height) or mannequin, sampled at 10 Hz."""
-
-    def __init__(self, sim: Simulator, truth: TruthTrack, footprint: F64) -> None:
-        self.name = "clearance_probe"
-        self.sim, self.truth = sim, truth
-        res = 0.025
-        g = world_map(sim.world, sim.scenario.world.size, resolution_m=res, z_min_m=0.06, z_max_m=0.45)
-        self.grid = g
-        free = g.data != OCCUPIED
-        self._edt = ndimage.distance_transform_edt(free) * res
-        edges = []
-        for i in range(len(footprint)):
-            a, b = footprint[i], footprint[(i + 1) % len(footprint)]
-            n = max(2, math.ceil(float(np.linalg.norm(b - a)) / 0.02))
-            edges.append(a + np.linspace(0.0, 1.0, n, endpoint=False)[:, None] * (b - a))
-        self._outline = np.vstack(edges)
-        self._radius = [m.radius_m for m in sim.scenario.world.mannequins]
-        self.min_m = math.inf
-
-    def tick(self, now_ns: int) -> None:
-        pose = self.truth.latest
-        if pose is None:
-            return
-        pts = pose.apply(self._outline)
-        rc = self.grid.world_to_cell(pts)
-        rows, cols = self.grid.shape
-        ok = (rc[:, 0] >= 0) & (rc[:, 0] < rows) & (rc[:, 1] >= 0) & (rc[:, 1] < cols)
-        d = float(self._edt[rc[ok, 0], rc[ok, 1]].min()) if ok.any() else 0.0
-        people = self.sim.mannequin_positions()
-        if len(people):
-            dist = np.linalg.norm(pts[None, :, :] - people[:, None, :], axis=2).min(axis=1)
-            d = min(d, float((dist - np.asarray(self._radius)).min()))
-        self.min_m = min(self.min_m, max(d, 0.0))
 
 
 def approach_config(method: str, params: str | None) -> StackConfig:

@@ -14,15 +14,19 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy import ndimage
 
 from amrdock.geometry.se2 import SE2, wrap_angle
 from amrdock.geometry.se3 import yaw_from_quat
+from amrdock.maps.grid import OCCUPIED
 from amrdock.messages import Odometry, Pose, PoseStamped, PoseWithCovarianceStamped
 from amrdock.runtime.bus import Bus
+from amrdock.sim.mapping import world_map
+from amrdock.sim.simulator import Simulator
 from amrdock.stack.build import Stack
 from amrdock.stack.tf import TfError
 
-__all__ = ["DockProbe", "PoseProbe", "TruthTrack", "se2_of_pose"]
+__all__ = ["ClearanceProbe", "DockProbe", "PoseProbe", "TruthTrack", "se2_of_pose"]
 
 F64 = NDArray[np.float64]
 
@@ -193,3 +197,40 @@ class DockProbe:
             return None
         b, t = self.believed, self.truth
         return 1000.0 * math.hypot(b.x - t.x, b.y - t.y), abs(math.degrees(wrap_angle(b.yaw - t.yaw)))
+
+
+class ClearanceProbe:
+    """Ground truth: the smallest distance (m) from the true footprint to any static obstacle of
+    the world (2.5 cm grid over the robot's body height) or mannequin, sampled at 10 Hz."""
+
+    def __init__(self, sim: Simulator, truth: TruthTrack, footprint: F64) -> None:
+        self.name = "clearance_probe"
+        self.sim, self.truth = sim, truth
+        res = 0.025
+        g = world_map(sim.world, sim.scenario.world.size, resolution_m=res, z_min_m=0.06, z_max_m=0.45)
+        self.grid = g
+        free = g.data != OCCUPIED
+        self._edt = ndimage.distance_transform_edt(free) * res
+        edges = []
+        for i in range(len(footprint)):
+            a, b = footprint[i], footprint[(i + 1) % len(footprint)]
+            n = max(2, math.ceil(float(np.linalg.norm(b - a)) / 0.02))
+            edges.append(a + np.linspace(0.0, 1.0, n, endpoint=False)[:, None] * (b - a))
+        self._outline = np.vstack(edges)
+        self._radius = [m.radius_m for m in sim.scenario.world.mannequins]
+        self.min_m = math.inf
+
+    def tick(self, now_ns: int) -> None:
+        pose = self.truth.latest
+        if pose is None:
+            return
+        pts = pose.apply(self._outline)
+        rc = self.grid.world_to_cell(pts)
+        rows, cols = self.grid.shape
+        ok = (rc[:, 0] >= 0) & (rc[:, 0] < rows) & (rc[:, 1] >= 0) & (rc[:, 1] < cols)
+        d = float(self._edt[rc[ok, 0], rc[ok, 1]].min()) if ok.any() else 0.0
+        people = self.sim.mannequin_positions()
+        if len(people):
+            dist = np.linalg.norm(pts[None, :, :] - people[:, None, :], axis=2).min(axis=1)
+            d = min(d, float((dist - np.asarray(self._radius)).min()))
+        self.min_m = min(self.min_m, max(d, 0.0))
