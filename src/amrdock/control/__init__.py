@@ -4,6 +4,8 @@
   (neo_local_planner2's law, thesis ``FollowPath`` values) and ``amrdock``
   (time-optimal profile + feedback for the omni base);
 * :func:`time_optimal_bound`: the benchmark's ``bound_s`` along a path;
+* :mod:`amrdock.control.docking`: docking controllers (``thesis_p``, ``graceful``,
+  ``amrdock``) behind :class:`DockingController`, and :func:`time_optimal_dock_bound`;
 * :class:`ProtectiveField`: speed-dependent stop / slow-down zones on the merged scan.
 
 Frames: paths and poses in ``map``; twists and scan points in ``base_footprint``.
@@ -12,6 +14,21 @@ Frames: paths and poses in ``map``; twists and scan points in ``base_footprint``
 from __future__ import annotations
 
 from amrdock.control.amrdock_follower import AmrdockFollower, AmrdockFollowerParams
+from amrdock.control.docking import (
+    AmrdockDockingController,
+    AmrdockDockingParams,
+    DockingController,
+    DockingFailure,
+    DockingOutput,
+    DockingRegistry,
+    DockingStatus,
+    GracefulDockingController,
+    GracefulParams,
+    ThesisPlanarController,
+    ThesisPlanarParams,
+    default_docking_registry,
+    time_optimal_dock_bound,
+)
 from amrdock.control.errors import ControlError
 from amrdock.control.interfaces import (
     FollowerFactory,
@@ -36,10 +53,17 @@ from amrdock.control.safety import (
 
 __all__ = [
     "AccelConstraint",
+    "AmrdockDockingController",
+    "AmrdockDockingParams",
     "AmrdockFollower",
     "AmrdockFollowerParams",
     "ControlError",
     "CostFn",
+    "DockingController",
+    "DockingFailure",
+    "DockingOutput",
+    "DockingRegistry",
+    "DockingStatus",
     "FieldKind",
     "FollowPathParams",
     "FollowerFactory",
@@ -47,19 +71,25 @@ __all__ = [
     "FollowerRegistry",
     "FollowerSpec",
     "FollowerStatus",
+    "GracefulDockingController",
+    "GracefulParams",
     "NeoThesisFollower",
     "PathFollower",
     "ProtectiveField",
     "ProtectiveFieldParams",
     "ProtectiveFieldResult",
+    "ThesisPlanarController",
+    "ThesisPlanarParams",
     "Twist2D",
     "VelocityProfile",
+    "default_docking_registry",
     "default_registry",
     "limit_twist",
     "plan_profile",
     "points_in_convex_polygon",
     "protective_zones",
     "time_optimal_bound",
+    "time_optimal_dock_bound",
 ]
 
 
