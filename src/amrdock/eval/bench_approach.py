@@ -48,12 +48,13 @@ from amrdock.geometry.se2 import SE2, wrap_angle
 from amrdock.maps.grid import OccupancyGrid
 from amrdock.messages import NavPath
 from amrdock.navigation import GridPlanner, LayeredCostmap, PlanningError
+from amrdock.navigation.corners import round_corners
 from amrdock.sim.mapping import world_map
 from amrdock.sim.simulator import SimOptions
 from amrdock.sim.world import build_world
 from amrdock.stack.action import GoalStatus
 from amrdock.stack.config import StackConfig, load_stack_config
-from amrdock.stack.nodes.navigation import FollowerKind, NavigateToPoseGoal, global_costmap_params
+from amrdock.stack.nodes.navigation import FollowerKind, NavigateToPoseGoal
 
 __all__ = [
     "CONDITIONS",
@@ -89,10 +90,17 @@ def approach_units(trials: int) -> list[tuple[str, str, str, int]]:
     return [(s, m, c, k) for s in STARTS for c in CONDITIONS for k in range(trials) for m in METHODS]
 
 
-def _plan(scenario: Scenario, grid: OccupancyGrid, start: SE2, goal: SE2) -> F64:
+def _plan(
+    scenario: Scenario, grid: OccupancyGrid, start: SE2, goal: SE2, config: StackConfig | None = None
+) -> F64:
+    """The plan the stack of ``config`` (default ``amr-v1``) makes on ``grid``: same costmap,
+    planner and corner rounding, so the person and the pallet stand on the robot's real path."""
+    cfg = config or load_stack_config("amr-v1")
     robot = load_robot(scenario.robot)
-    cm = LayeredCostmap(global_costmap_params(), robot.footprint(), static_map=grid)
-    return GridPlanner().create_plan(cm.update(), start, goal)
+    lc = LayeredCostmap(cfg.global_costmap, robot.footprint(), static_map=grid)
+    cm = lc.update()
+    path = GridPlanner(cfg.planner_server).create_plan(cm, start, goal)
+    return round_corners(path, cm) if cfg.navigator.round_corners else path
 
 
 def _at_fraction(path: F64, frac: float) -> tuple[F64, float]:
