@@ -13,9 +13,16 @@ visual feedback stays continuous while the estimate updates):
    linear with ``gain_xy`` / ``gain_yaw`` in the last centimetres, and a
    minimum speed above the drive's deadband until within ``precision_xy`` /
    ``precision_yaw`` (well inside the tolerance), where the axis stops;
-3. rotate the planar command back into ``base_footprint``, saturate it to the
+3. rotate the planar command into ``base_footprint`` as it will be when the
+   command acts (yaw predicted over the delay), saturate it to the
    (speed-scaled) velocity limits keeping its direction, and limit its change
-   per step to the acceleration limits, per body axis.
+   per step: per dock axis (each axis keeps its plan, travel stays straight
+   in the dock frame), then by one common fraction so that no body axis
+   exceeds its acceleration limit.
+
+Limits: a target that jumps *closer* while the base is already braking hard
+cannot be met without overshoot; ``delay_compensation`` should match the real
+latency plus actuator lag (at +70 ms unmodelled delay it overshoots by ~8 mm).
 
 REACHED (latched until ``reset``) once within ``xy_tolerance`` /
 ``yaw_tolerance`` and slower than ``stopped_trans_vel`` / ``stopped_rot_vel``.
@@ -191,11 +198,30 @@ class AmrdockDockingController:
             )
         else:
             ux = uy = uw = 0.0
-        bx, by = c * ux + s * uy, -s * ux + c * uy
-        bx, by = saturate_xy(bx, by, scale * p.max_vel_x, scale * p.max_vel_y, math.inf)
+        # into the body frame as it will be when the command acts (rotated on by the delay)
+        yaw_act = base_in_dock.yaw + float(measured[2]) * p.delay_compensation
+        ca, sa = math.cos(yaw_act), math.sin(yaw_act)
+        bx, by = saturate_xy(
+            ca * ux + sa * uy, -sa * ux + ca * uy, scale * p.max_vel_x, scale * p.max_vel_y, math.inf
+        )
         bw = min(max(uw, -scale * p.max_vel_theta), scale * p.max_vel_theta)
         last = self._last_cmd if self._last_cmd is not None else np.zeros(3)
+        # Acceleration limits: per dock axis first (so each axis keeps its own plan and the
+        # direction of travel in the dock frame stays straight), then one common fraction of
+        # that change so that no body axis exceeds its limit.
+        lx, ly = ca * last[0] - sa * last[1], sa * last[0] + ca * last[1]
+        dx, dy = ca * bx - sa * by - lx, sa * bx + ca * by - ly
         step = self._acc * dt
-        cmd: F64 = last + np.clip(np.array([bx, by, bw]) - last, -step, step)
+        dx, dy = _clip(dx, step[0]), _clip(dy, step[1])
+        dbx, dby = ca * dx + sa * dy, -sa * dx + ca * dy
+        f = 1.0
+        for d, lim in ((dbx, step[0]), (dby, step[1])):
+            if abs(d) > lim:
+                f = min(f, lim / abs(d))
+        cmd: F64 = np.array([last[0] + f * dbx, last[1] + f * dby, last[2] + _clip(bw - last[2], step[2])])
         self._last_cmd = cmd
         return cmd
+
+
+def _clip(value: float, limit: float) -> float:
+    return min(max(value, -limit), limit)
