@@ -36,6 +36,7 @@ from amrdock.docking.errors import (
     FailedToControlError,
     FailedToDetectDockError,
     FailedToStageError,
+    error_class,
 )
 from amrdock.docking.interfaces import (
     ChargeState,
@@ -91,6 +92,7 @@ __all__ = [
     "UndockParams",
     "UndockRobotGoal",
     "UndockRobotResult",
+    "error_class",
     "resolve_dock",
     "staging_in_dock",
 ]

@@ -425,7 +425,7 @@ class ApproachAndDock:
         self._set(DockingState.INITIAL_PERCEPTION, ThesisState.READ_POSE, now_s)
         self._visible_since_s = None
         self._search = None
-        out.stop()
+        self._perception(now_s, out)
 
     def _visible(self, now_s: float, since_s: float) -> bool:
         """The marker-visibility check: seen (after ``since_s``) continuously for ``visibility_confirm_s``."""
