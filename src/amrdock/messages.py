@@ -28,15 +28,24 @@ __all__ = [
     "MESSAGE_TYPES",
     "ROS_MESSAGE_TYPES",
     "ArucoMarkers",
+    "BatteryState",
     "CameraInfo",
+    "Clock",
+    "ColorRGBA",
+    "CompressedImage",
     "DiagnosticArray",
     "DiagnosticStatus",
+    "Duration",
     "Header",
     "Image",
     "Imu",
     "KeyValue",
     "LaserScan",
+    "MapMetaData",
+    "Marker",
+    "MarkerArray",
     "NavPath",
+    "OccupancyGridMsg",
     "Odometry",
     "Point",
     "PointCloud2",
@@ -48,6 +57,7 @@ __all__ = [
     "PoseWithCovarianceStamped",
     "Quaternion",
     "SpeedLimit",
+    "String",
     "TFMessage",
     "Time",
     "Transform",
@@ -448,6 +458,151 @@ class SpeedLimit:
     speed_limit: float = 100.0
 
 
+@dataclass(frozen=True, slots=True)
+class String:
+    """``std_msgs/String`` (``/robot_description``: the URDF text)."""
+
+    ROS_TYPE: ClassVar[str] = "std_msgs/msg/String"
+
+    data: str = ""
+
+
+@dataclass(frozen=True, slots=True)
+class Clock:
+    """``rosgraph_msgs/Clock``: the current (simulated) time on ``/clock``."""
+
+    ROS_TYPE: ClassVar[str] = "rosgraph_msgs/msg/Clock"
+
+    clock: Time = field(default_factory=Time)
+
+
+@dataclass(frozen=True, slots=True)
+class Duration:
+    """``builtin_interfaces/Duration`` (``Marker.lifetime``; zero: forever)."""
+
+    ROS_TYPE: ClassVar[str] = "builtin_interfaces/msg/Duration"
+
+    sec: int = 0
+    nanosec: int = 0
+
+
+@dataclass(frozen=True, slots=True)
+class MapMetaData:
+    """``nav_msgs/MapMetaData``: ``resolution`` m/cell, ``width`` columns, ``height`` rows,
+    ``origin`` the pose of cell (0, 0)'s lower-left corner in the map's frame."""
+
+    ROS_TYPE: ClassVar[str] = "nav_msgs/msg/MapMetaData"
+
+    map_load_time: Time = field(default_factory=Time)
+    resolution: float = 0.05
+    width: int = 0
+    height: int = 0
+    origin: Pose = field(default_factory=Pose)
+
+
+@dataclass(frozen=True, slots=True)
+class OccupancyGridMsg:
+    """``nav_msgs/OccupancyGrid`` (``/map``): ``data`` int8 ``(height * width,)`` row-major
+    from the lowest y, 0 free, 100 occupied, -1 unknown (named ``...Msg`` so it is not
+    mistaken for :class:`amrdock.maps.grid.OccupancyGrid`)."""
+
+    ROS_TYPE: ClassVar[str] = "nav_msgs/msg/OccupancyGrid"
+
+    header: Header
+    info: MapMetaData
+    data: NDArray[np.int8]
+
+
+@dataclass(frozen=True, slots=True)
+class CompressedImage:
+    """``sensor_msgs/CompressedImage``: ``format`` ``"jpeg"`` or ``"png"``, ``data`` the
+    encoded bytes as uint8 ``(N,)``."""
+
+    ROS_TYPE: ClassVar[str] = "sensor_msgs/msg/CompressedImage"
+
+    header: Header
+    format: str
+    data: NDArray[np.uint8]
+
+
+@dataclass(frozen=True, slots=True)
+class ColorRGBA:
+    """``std_msgs/ColorRGBA``, each channel in ``[0, 1]``."""
+
+    ROS_TYPE: ClassVar[str] = "std_msgs/msg/ColorRGBA"
+
+    r: float = 0.0
+    g: float = 0.0
+    b: float = 0.0
+    a: float = 1.0
+
+
+@dataclass(frozen=True, slots=True)
+class Marker:
+    """``visualization_msgs/Marker`` (RViz / Foxglove). ``type``: 0 ARROW, 1 CUBE, 2 SPHERE,
+    3 CYLINDER, 4 LINE_STRIP, 5 LINE_LIST, 9 TEXT_VIEW_FACING; ``action`` 0 ADD, 2 DELETE,
+    3 DELETEALL. ``pose`` and ``points`` (m) are in ``header.frame_id``; ``scale`` (m) is the
+    size (line width in ``scale.x`` for lines)."""
+
+    ROS_TYPE: ClassVar[str] = "visualization_msgs/msg/Marker"
+
+    ARROW: ClassVar[int] = 0
+    CUBE: ClassVar[int] = 1
+    SPHERE: ClassVar[int] = 2
+    CYLINDER: ClassVar[int] = 3
+    LINE_STRIP: ClassVar[int] = 4
+    LINE_LIST: ClassVar[int] = 5
+    TEXT_VIEW_FACING: ClassVar[int] = 9
+    ADD: ClassVar[int] = 0
+    DELETE: ClassVar[int] = 2
+    DELETEALL: ClassVar[int] = 3
+
+    header: Header
+    ns: str = ""
+    id: int = 0
+    type: int = 0
+    action: int = 0
+    pose: Pose = field(default_factory=Pose)
+    scale: Vector3 = field(default_factory=lambda: Vector3(1.0, 1.0, 1.0))
+    color: ColorRGBA = field(default_factory=ColorRGBA)
+    lifetime: Duration = field(default_factory=Duration)
+    frame_locked: bool = False
+    points: tuple[Point, ...] = ()
+    text: str = ""
+
+
+@dataclass(frozen=True, slots=True)
+class MarkerArray:
+    """``visualization_msgs/MarkerArray``."""
+
+    ROS_TYPE: ClassVar[str] = "visualization_msgs/msg/MarkerArray"
+
+    markers: tuple[Marker, ...] = ()
+
+
+@dataclass(frozen=True, slots=True)
+class BatteryState:
+    """``sensor_msgs/BatteryState`` (the fields docking reads): volts, amps (positive into the
+    battery while charging), ``percentage`` in ``[0, 1]``, ``power_supply_status`` one of the
+    ``POWER_SUPPLY_STATUS_*`` constants."""
+
+    ROS_TYPE: ClassVar[str] = "sensor_msgs/msg/BatteryState"
+    POWER_SUPPLY_STATUS_UNKNOWN: ClassVar[int] = 0
+    POWER_SUPPLY_STATUS_CHARGING: ClassVar[int] = 1
+    POWER_SUPPLY_STATUS_DISCHARGING: ClassVar[int] = 2
+    POWER_SUPPLY_STATUS_NOT_CHARGING: ClassVar[int] = 3
+    POWER_SUPPLY_STATUS_FULL: ClassVar[int] = 4
+
+    header: Header
+    voltage: float = 0.0
+    current: float = 0.0
+    charge: float = 0.0
+    capacity: float = 0.0
+    percentage: float = 0.0
+    power_supply_status: int = 0
+    present: bool = True
+
+
 # ------------------------------------------------------------------ ROS names and conversion
 MESSAGE_TYPES: tuple[type, ...] = (
     Time,
@@ -478,6 +633,16 @@ MESSAGE_TYPES: tuple[type, ...] = (
     ArucoMarkers,
     NavPath,
     SpeedLimit,
+    String,
+    Clock,
+    Duration,
+    MapMetaData,
+    OccupancyGridMsg,
+    CompressedImage,
+    ColorRGBA,
+    Marker,
+    MarkerArray,
+    BatteryState,
 )
 """Every message dataclass of this module (each has a ``ROS_TYPE``)."""
 

@@ -38,10 +38,11 @@ preempts the running one: :meth:`~ApproachAndDock.start` returns the old goal's 
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 from amrdock.control.interfaces import Twist2D
-from amrdock.docking._motion import StraightMove, YawSweep, settled_step
+from amrdock.docking._motion import StraightMove, YawSweep
 from amrdock.docking.action import (
     DockingState,
     DockRobotFeedback,
@@ -188,7 +189,7 @@ class ApproachAndDock:
         self._search_start_s = 0.0
         self._back_off: StraightMove | None = None
         self._prev_pose: tuple[float, SE2] | None = None
-        self._still_since_s: float | None = None
+        self._history: deque[tuple[float, SE2]] = deque()  # (t_s, robot in the fixed frame)
         self._robot = SE2()
         self._finish: tuple[GoalStatus, DockRobotResult] | None = None
 
@@ -289,7 +290,7 @@ class ApproachAndDock:
         self._search_start_s = now_s
         self._back_off = None
         self._prev_pose = None
-        self._still_since_s = None
+        self._history.clear()
         self._robot = SE2()
         self._finish = None
 
@@ -301,23 +302,29 @@ class ApproachAndDock:
         est = inputs.dock_estimate
         if est is not None and (self._estimate is None or est.stamp_s >= self._estimate.stamp_s):
             self._estimate = est
-        p = self.params
-        still = settled_step(
-            self._prev_pose,
-            now_s,
-            inputs.robot_in_fixed,
-            linear_mps=p.settle_linear_mps,
-            angular_rps=p.settle_angular_rps,
-        )
-        if still is True and self._still_since_s is None and self._prev_pose is not None:
-            self._still_since_s = self._prev_pose[0]
-        elif still is False:
-            self._still_since_s = None
+        self._history.append((now_s, inputs.robot_in_fixed))
+        horizon = now_s - max(self.params.settle_s, 1.0) - 0.5
+        while self._history and self._history[0][0] < horizon:
+            self._history.popleft()
         self._prev_pose = (now_s, inputs.robot_in_fixed)
         self._robot = inputs.robot_in_fixed
 
     def _settled_for(self, now_s: float, duration_s: float) -> bool:
-        return self._still_since_s is not None and now_s - self._still_since_s >= duration_s - 1e-9
+        """The robot has been still for ``duration_s``: over that window it moved less than the
+        settle speeds times the window (a window, not step-to-step speeds, so that the
+        odometry's own jitter at standstill does not count as motion)."""
+        p = self.params
+        window = [(t, q) for t, q in self._history if t >= now_s - duration_s - 1e-9]
+        if not window or now_s - window[0][0] < duration_s - 0.05:
+            return False
+        ref = window[0][1]
+        for _, q in window[1:]:
+            d = ref.inverse() * q
+            if math.hypot(d.x, d.y) > p.settle_linear_mps * duration_s:
+                return False
+            if abs(d.yaw) > p.settle_angular_rps * duration_s:
+                return False
+        return True
 
     def _seen(self, now_s: float, since_s: float) -> bool:
         e = self._estimate

@@ -16,12 +16,13 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.ndimage import gaussian_filter
 
-from amrdock.config.scenario import CameraNoise, ImuNoise, LidarNoise, OdomNoise
+from amrdock.config.scenario import CameraNoise, ImuNoise, LidarNoise, OdomNoise, Scenario
 from amrdock.description.robot import CameraSpec, LidarSpec
-from amrdock.description.urdf import static_transforms
+from amrdock.description.urdf import static_transforms, to_urdf
 from amrdock.geometry.se2 import SE2, wrap_angle
 from amrdock.geometry.se3 import SE3
 from amrdock.messages import (
+    BatteryState,
     CameraInfo,
     Header,
     Image,
@@ -31,6 +32,7 @@ from amrdock.messages import (
     PoseStamped,
     PoseWithCovariance,
     Quaternion,
+    String,
     TFMessage,
     Time,
     TransformStamped,
@@ -53,6 +55,7 @@ __all__ = [
     "Mannequins",
     "WheelOdometry",
     "camera_info",
+    "dock_frames",
     "publish_static",
 ]
 
@@ -62,12 +65,36 @@ def transform_msg(parent: str, child: str, p: SE3, stamp: Time) -> TransformStam
     return TransformStamped(Header(stamp, parent), child, transform_from_se3(p))
 
 
+def dock_frames(scenario: Scenario) -> list[tuple[str, str, SE3]]:
+    """``(parent, child, child_in_parent)`` of the docks as a dock database has them, in ``map``:
+    ``dock_contact`` (where ``base_footprint`` is when docked) and ``dock_marker`` (marker
+    centre, z out of the face; further markers ``dock_marker_1``, ...). With several docks the
+    frames are prefixed by the dock id (``dock_2/dock_contact``)."""
+    out: list[tuple[str, str, SE3]] = []
+    for dock in scenario.docks:
+        prefix = "" if len(scenario.docks) == 1 else f"{dock.id}/"
+        dtype = scenario.dock_types[dock.type]
+        d = dock.pose_se2
+        dock_in_map = SE3.from_xyz_rpy((d.x, d.y, 0.0), (0.0, 0.0, d.yaw))
+        c = scenario.contact_in_map(dock.id)
+        out.append(("map", f"{prefix}dock_contact", SE3.from_xyz_rpy((c.x, c.y, 0.0), (0.0, 0.0, c.yaw))))
+        for i, marker in enumerate(dtype.markers):
+            name = f"{prefix}dock_marker" + (f"_{i}" if i else "")
+            out.append(("map", name, dock_in_map * marker.in_dock))
+    return out
+
+
 def publish_static(sim: Simulator, bus: Bus) -> None:
-    """Latch ``/tf_static`` (robot mounts) and the ground-truth dock contact poses."""
+    """Latch ``/tf_static`` (robot mounts as robot_state_publisher has them, and the dock
+    frames as a dock database has them, :func:`dock_frames`), ``/robot_description`` (the
+    URDF) and the ground-truth dock contact poses."""
     stamp = Time.from_ns(sim.now_ns)
     bus.advertise("/tf_static", TFMessage, latched=True)
-    tfs = tuple(transform_msg(p, c, pose, stamp) for p, c, pose in static_transforms(sim.robot))
+    frames = [*static_transforms(sim.robot), *dock_frames(sim.scenario)]
+    tfs = tuple(transform_msg(p, c, pose, stamp) for p, c, pose in frames)
     bus.publish("/tf_static", TFMessage(tfs))
+    bus.advertise("/robot_description", String, latched=True)
+    bus.publish("/robot_description", String(to_urdf(sim.robot)))
     for dock in sim.scenario.docks:
         topic = f"/ground_truth/dock/{dock.id}/contact"
         bus.advertise(topic, PoseStamped, latched=True)
@@ -429,6 +456,85 @@ class Mannequins:
             else:
                 self._s[j], self._waited[j] = s_next, 0.0
             self.sim.set_mocap(i, float(nxt[0]), float(nxt[1]))
+
+
+class Battery:
+    """``/battery_state``: a 24 V pack that charges while the robot sits on a dock's contacts.
+
+    The dock's charging contacts are modelled as spring-loaded pads: they close when
+    ``base_footprint`` is within ``contact_xy_m`` along the dock axis and ``lateral_m``
+    across it of a dock's contact pose, and within ``yaw_deg`` of its heading, for
+    ``close_s`` (the pads' travel and the charger's handshake). Then the charger delivers
+    ``charge_current_a``; otherwise the robot draws ``idle_current_a``.
+    """
+
+    def __init__(
+        self,
+        sim: Simulator,
+        bus: Bus,
+        *,
+        rate_hz: float = 10.0,
+        contact_xy_m: float = 0.01,
+        lateral_m: float = 0.015,
+        yaw_deg: float = 1.0,
+        close_s: float = 0.3,
+        charge_current_a: float = 8.0,
+        idle_current_a: float = -2.0,
+        capacity_ah: float = 60.0,
+        start_percentage: float = 0.6,
+    ) -> None:
+        self.name = "battery"
+        self.sim, self.bus = sim, bus
+        self.period_ns = round(1e9 / rate_hz)
+        self.contact_xy_m, self.lateral_m, self.yaw_rad = contact_xy_m, lateral_m, math.radians(yaw_deg)
+        self.close_s, self.charge_a, self.idle_a = close_s, charge_current_a, idle_current_a
+        self.capacity_ah = capacity_ah
+        self.charge_ah = start_percentage * capacity_ah
+        self._contacts = [sim.scenario.contact_in_map(d.id) for d in sim.scenario.docks]
+        self._on_since_ns: int | None = None
+        self._last_ns: int | None = None
+        bus.advertise("/battery_state", BatteryState)
+
+    def on_contacts(self) -> bool:
+        """Whether the robot's pads touch a dock's contacts now (ground truth)."""
+        pose = self.sim.true_pose()
+        for c in self._contacts:
+            e = c.inverse() * pose
+            if abs(e.x) <= self.contact_xy_m and abs(e.y) <= self.lateral_m and abs(e.yaw) <= self.yaw_rad:
+                return True
+        return False
+
+    def tick(self, now_ns: int) -> None:
+        touching = self.on_contacts()
+        if not touching:
+            self._on_since_ns = None
+        elif self._on_since_ns is None:
+            self._on_since_ns = now_ns
+        charging = self._on_since_ns is not None and now_ns - self._on_since_ns >= self.close_s * 1e9
+        current = self.charge_a if charging else self.idle_a
+        if self._last_ns is not None:
+            self.charge_ah = min(
+                self.capacity_ah,
+                max(0.0, self.charge_ah + current * (now_ns - self._last_ns) * 1e-9 / 3600.0),
+            )
+        self._last_ns = now_ns
+        status = (
+            BatteryState.POWER_SUPPLY_STATUS_CHARGING
+            if charging
+            else BatteryState.POWER_SUPPLY_STATUS_DISCHARGING
+        )
+        self.bus.publish(
+            "/battery_state",
+            BatteryState(
+                Header(Time.from_ns(now_ns), "base_footprint"),
+                voltage=24.0 + (0.8 if charging else 0.0),
+                current=current,
+                charge=self.charge_ah,
+                capacity=self.capacity_ah,
+                percentage=self.charge_ah / self.capacity_ah,
+                power_supply_status=status,
+            ),
+        )
 
 
 class CmdVelSink:

@@ -11,6 +11,7 @@ from amrdock.description.robot import RobotDescription, load_robot
 from amrdock.runtime.bus import Bus
 from amrdock.runtime.scheduler import Scheduler
 from amrdock.sim.sensors import (
+    Battery,
     CameraSensor,
     CmdVelSink,
     GroundTruth,
@@ -73,6 +74,8 @@ def make_session(
         for i in range(len(robot.lidars))
     ]
     sched.add(walkers, period_ns=walkers.period_ns)
+    battery = Battery(sim, bus)
+    sched.add(battery, period_ns=battery.period_ns)
     sched.add(gt, period_ns=gt.period_ns)
     sched.add(odom, period_ns=odom.period_ns)
     sched.add(imu, period_ns=imu.period_ns)

@@ -19,8 +19,9 @@ from amrdock.maps.grid import OccupancyGrid
 from amrdock.perception.docks import DockDatabase, DockTypeEntry
 from amrdock.stack.config import LocalizerKind, StackConfig
 from amrdock.stack.node import Node
+from amrdock.stack.nodes.docking import DockingNode
 from amrdock.stack.nodes.ekf import EkfNode
-from amrdock.stack.nodes.localizer import LocalizerNode
+from amrdock.stack.nodes.localizer import DEFAULT_POSE_TOPIC, LocalizerNode
 from amrdock.stack.nodes.merger import ScanMergerNode
 from amrdock.stack.nodes.mux import CmdVelMux
 from amrdock.stack.nodes.navigation import NavigationNode
@@ -28,11 +29,14 @@ from amrdock.stack.nodes.perception import DockPerceptionStackNode
 from amrdock.stack.nodes.safety import SafetyNode
 from amrdock.stack.tf import TfBuffer
 
-__all__ = ["ROBOT_TOPICS", "Stack", "build_stack"]
+__all__ = ["POSE_TOPICS", "ROBOT_TOPICS", "Stack", "build_stack"]
 
 # the robot's own topics (its drivers' sensors and its base command), never namespaced with the stack
 ROBOT_TOPICS = frozenset({"/wheel/odom", "/imu/data", "/camera/image_raw", "/camera/camera_info", "/cmd_vel"})
 ROBOT_STATIC_TF = "/tf_static"  # the robot's mounts (robot_state_publisher)
+# the localizer's pose topic by kind when the parameters name none: AMCL's is /amcl_pose, others
+# must not pretend to be AMCL
+POSE_TOPICS = {LocalizerKind.AMCL: "/amcl_pose", LocalizerKind.SCAN_MATCHER: DEFAULT_POSE_TOPIC}
 
 
 @dataclass
@@ -55,6 +59,12 @@ class Stack:
         if not self.namespace or name in self.robot_topics:
             return name
         return self.namespace + name
+
+    @property
+    def pose_topic(self) -> str:
+        """The localizer's pose topic before the namespace (``/amcl_pose`` for AMCL,
+        ``/localization_pose`` for the scan matcher unless configured)."""
+        return self.localizer.pose_topic
 
     @property
     def remap(self) -> Callable[[str], str]:
@@ -114,6 +124,12 @@ class Stack:
     def navigation(self) -> NavigationNode:
         node = self.nodes["navigation"]
         assert isinstance(node, NavigationNode)
+        return node
+
+    @property
+    def docking(self) -> DockingNode:
+        node = self.nodes["docking_server"]
+        assert isinstance(node, DockingNode)
         return node
 
     @property
@@ -177,7 +193,9 @@ def build_stack(
         range_max_m=m.range_max_m if lp.range_max_m is None else lp.range_max_m,
         min_height_m=m.min_height_m if lp.min_height_m is None else lp.min_height_m,
         max_height_m=m.max_height_m if lp.max_height_m is None else lp.max_height_m,
+        pose_topic=POSE_TOPICS[sp.localizer] if lp.pose_topic is None else lp.pose_topic,
     )
+    config = replace(config, localizer=lp)  # the stack carries the resolved values
     loc_params: object = config.amcl if sp.localizer is LocalizerKind.AMCL else config.neo_localization2_node
     localizer = default_registry().create(sp.localizer.value, grid, loc_params, rng)
     nodes: list[Node] = [ekf, merger, LocalizerNode(localizer, tf, lp)]
@@ -200,6 +218,10 @@ def build_stack(
                 timer=timer,
             )
         )
+    if sp.docking and sp.navigation and sp.perception and docks is not None:
+        nav = nodes[-1]
+        assert isinstance(nav, NavigationNode)
+        nodes.append(DockingNode(docks, tf, nav.send_goal, config.docking_server))
     if sp.safety:
         fp = tuple((float(x), float(y)) for x, y in footprint)
         nodes.append(SafetyNode(tf, replace(config.safety, footprint=fp)))

@@ -19,6 +19,7 @@ an error naming the file, the dotted key and the rule:
 ``global_costmap``        :class:`~amrdock.navigation.CostmapParams` (whole map, ``map``)
 ``local_costmap``         :class:`~amrdock.navigation.CostmapParams` (rolling, ``odom``)
 ``safety``                :class:`~amrdock.control.ProtectiveFieldParams` (footprint: the robot's)
+``docking_server``        :class:`~amrdock.stack.nodes.docking.DockingServerParams`: controller, behaviour
 ========================= ======================================================
 
 A present section starts from the stack's default of that section (e.g. the
@@ -43,6 +44,7 @@ from amrdock.localization import AmclParams, EkfParams, NeoLocalizationParams
 from amrdock.navigation import CostmapParams, PlannerParams, local_costmap_params
 from amrdock.perception.pipeline import PipelineParams
 from amrdock.scan.merge import MergerParams
+from amrdock.stack.nodes.docking import DockingServerParams
 from amrdock.stack.nodes.localizer import LocalizerNodeParams
 from amrdock.stack.nodes.mux import MuxParams
 from amrdock.stack.nodes.navigation import ControllerServerParams, NavigatorParams, global_costmap_params
@@ -68,6 +70,7 @@ class StackParams:
     localizer: LocalizerKind = LocalizerKind.SCAN_MATCHER
     perception: bool = True
     navigation: bool = True
+    docking: bool = True  # needs perception and navigation
     safety: bool = True
     dock_type: str = ""  # the dock type the perception looks for ("": the database's only type)
     merger_rate_hz: float = field(default=25.0, metadata=rule(gt=0.0, le=200.0))
@@ -90,6 +93,7 @@ STACK_SCHEMA: dict[str, type[Any]] = {
     "global_costmap": CostmapParams,
     "local_costmap": CostmapParams,
     "safety": ProtectiveFieldParams,
+    "docking_server": DockingServerParams,
 }
 
 
@@ -120,6 +124,7 @@ class StackConfig:
     global_costmap: CostmapParams = field(default_factory=global_costmap_params)
     local_costmap: CostmapParams = field(default_factory=local_costmap_params)
     safety: ProtectiveFieldParams = field(default_factory=ProtectiveFieldParams)
+    docking_server: DockingServerParams = field(default_factory=DockingServerParams)
     source: str = "<defaults>"  # the file it came from (for messages)
 
     def with_localizer(self, kind: LocalizerKind | str) -> StackConfig:
