@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -14,6 +15,12 @@ from amrdock.errors import AmrdockError, ConfigError
 __all__ = ["main"]
 
 EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+EXIT_TERMINATED = 128 + signal.SIGTERM  # 143, as a shell reports a process ended by SIGTERM
+
+
+def _non_negative_seed(seed: int | None) -> None:
+    if seed is not None and seed < 0:
+        raise ConfigError("<command line>", "--seed", f"must be >= 0 (got {seed})")
 
 
 def _add_bench(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -94,12 +101,17 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _cmd_demo(a: argparse.Namespace) -> int:
+    from amrdock.config.paths import prepare_new_path, prepare_output_dir
     from amrdock.config.scenario import load_scenario
     from amrdock.eval.demo import run_demo
     from amrdock.stack.config import load_stack_config
 
+    _non_negative_seed(a.seed)
     sc = load_scenario(a.scenario)
     config = load_stack_config(a.params or "amr-v1")
+    prepare_output_dir(a.out, key="--out")  # outputs are checked before the run, not after it
+    if a.record is not None:
+        prepare_new_path(a.record, key="--record", what="recording")
     res = run_demo(
         sc, start=a.start, out_dir=a.out, record=a.record, seed=a.seed, camera=not a.no_camera, config=config
     )
@@ -134,15 +146,17 @@ def _cmd_demo(a: argparse.Namespace) -> int:
 
 
 def _cmd_map(a: argparse.Namespace) -> int:
+    from amrdock.config.paths import prepare_output_file
     from amrdock.config.scenario import load_scenario
     from amrdock.description import load_robot
-    from amrdock.maps.io import save_map
+    from amrdock.maps.io import YAML_SUFFIXES, check_map_size, save_map
     from amrdock.sim.mapping import world_map
     from amrdock.sim.world import build_world
 
     sc = load_scenario(a.scenario)
-    if not a.resolution > 0:
-        raise ConfigError("<command line>", "--resolution", "must be > 0")
+    check_map_size(sc.world.size, a.resolution, file="<command line>", key="--resolution")
+    prepare_output_file(a.out, key="OUT", suffixes=YAML_SUFFIXES)
+    prepare_output_file(a.out.with_suffix(".pgm"), key="OUT (its .pgm)")
     grid = world_map(build_world(sc, load_robot(sc.robot)), sc.world.size, resolution_m=a.resolution)
     out = save_map(grid, a.out)
     rows, cols = grid.shape
@@ -151,21 +165,31 @@ def _cmd_map(a: argparse.Namespace) -> int:
 
 
 def _cmd_urdf(a: argparse.Namespace) -> int:
+    from amrdock.config.paths import prepare_output_file
     from amrdock.description import load_robot, to_urdf
 
     text = to_urdf(load_robot(a.robot))
     if a.out is None:
         sys.stdout.write(text)
     else:
-        a.out.write_text(text, encoding="utf-8")
+        prepare_output_file(a.out, key="OUT").write_text(text, encoding="utf-8")
         print(f"wrote {a.out}")
     return EXIT_OK
 
 
 def _cmd_localize(a: argparse.Namespace) -> int:
+    import math
+
+    from amrdock.config.paths import prepare_output_file
     from amrdock.eval.localize_carmen import localize_carmen
     from amrdock.eval.report import write_document
 
+    _non_negative_seed(a.seed)
+    if not math.isfinite(a.odom_time_offset):
+        raise ConfigError(
+            "<command line>", "--odom-time-offset", f"must be finite (got {a.odom_time_offset})"
+        )
+    prepare_output_file(a.json, key="--json")
     doc = localize_carmen(
         a.carmen,
         a.map,
@@ -211,7 +235,14 @@ def _cmd_bench(a: argparse.Namespace) -> int:
         raise ConfigError("<command line>", "--workers", f"must be >= 1 (got {a.workers})")
     if a.workers > 1:
         print(f"note: --workers {a.workers}: timings are not comparable with one worker", file=sys.stderr)
+    from amrdock.config.paths import prepare_output_dir, prepare_output_file
+
+    if a.json is not None:  # outputs are checked before the run: a run is never lost at its end
+        prepare_output_file(a.json, key="--json")
+    if a.report is not None:
+        prepare_output_dir(a.report, key="--report")
     trials_path = default_trials_path(exp.name, a.json)
+    prepare_output_file(trials_path, key="--json (its trials file)" if a.json else "trials file")
     progress(f"trials stream to {trials_path}")
     doc = run_experiment(
         config,
@@ -282,18 +313,47 @@ COMMANDS = {
 }
 
 
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM (``docker stop``, ``timeout``, CI), raised in the main thread as Ctrl-C is, so
+    that every ``with`` block unwinds: a recording gets its footer and metadata."""
+
+
+def _on_sigterm(_signum: int, _frame: object) -> None:
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)  # a second SIGTERM must not cut the cleanup short
+    raise _Terminated
+
+
+def _install_sigterm() -> object:
+    """Install :func:`_on_sigterm`; returns the previous handler (``None``: not the main thread)."""
+    try:
+        return signal.signal(signal.SIGTERM, _on_sigterm)
+    except ValueError:  # not the main thread (main() called from a worker thread)
+        return None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``amrdock`` console script."""
     os.environ.setdefault("MUJOCO_GL", "egl")
     args = _parser().parse_args(argv)
+    previous = _install_sigterm()
     try:
         return COMMANDS[args.command](args)
     except AmrdockError as exc:
         print(f"amrdock: error: {exc}", file=sys.stderr)
         return EXIT_ERROR
+    except _Terminated:
+        print("amrdock: terminated (SIGTERM)", file=sys.stderr)
+        return EXIT_TERMINATED
     except KeyboardInterrupt:
         print("amrdock: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except OSError as exc:  # the environment (disk full, a file vanished), never a traceback
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"amrdock: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return EXIT_ERROR
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)  # type: ignore[arg-type]
 
 
 if __name__ == "__main__":

@@ -18,7 +18,46 @@ from amrdock.errors import ConfigError
 
 T = TypeVar("T")
 
-__all__ = ["builtin_ids", "from_mapping", "read_builtin_or_file", "read_yaml", "rule"]
+__all__ = [
+    "UniqueKeyLoader",
+    "builtin_ids",
+    "from_mapping",
+    "parse_yaml",
+    "read_builtin_or_file",
+    "read_yaml",
+    "rule",
+]
+
+MAX_YAML_BYTES = 64 * 2**20  # a configuration file is small; a larger one is not one
+
+
+class DuplicateKeyError(yaml.YAMLError):
+    """A mapping names ``key`` twice (0-based ``first_line`` and ``line`` of the two)."""
+
+    def __init__(self, key: object, first_line: int, line: int) -> None:
+        super().__init__(f"duplicate key {key!r}")
+        self.key, self.first_line, self.line = key, first_line, line
+
+
+class UniqueKeyLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, refusing a key given twice in one mapping (YAML 1.2 forbids it;
+    PyYAML would silently keep the last value). Keys merged in with ``<<`` may be overridden."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
+        if isinstance(node, yaml.MappingNode):  # else the base class reports it
+            seen: dict[Any, int] = {}
+            for key_node, _value in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge":
+                    continue
+                key = self.construct_object(key_node, deep=True)
+                try:
+                    first = seen.get(key)
+                except TypeError:
+                    continue  # unhashable: the base class reports it
+                if first is not None:
+                    raise DuplicateKeyError(key, first, key_node.start_mark.line)
+                seen[key] = key_node.start_mark.line
+        return super().construct_mapping(node, deep=deep)
 
 
 def rule(
@@ -36,18 +75,56 @@ def rule(
     return {"ge": ge, "gt": gt, "le": le, "lt": lt, "length": length}
 
 
-def read_yaml(path: str | Path) -> Any:
-    """Parse a YAML file; missing files and syntax errors become :class:`ConfigError`."""
-    p = Path(path)
-    if not p.is_file():
-        raise ConfigError(str(p), "", "file not found")
+def parse_yaml(data: bytes | str, *, file: str) -> Any:
+    """Parse one YAML document with :class:`UniqueKeyLoader` (no duplicate keys, no Python tags).
+
+    Raises:
+        ConfigError: naming ``file``: not UTF-8 text (a binary file), a syntax error (with
+            line and column), a duplicate key, more than one document.
+    """
+    if isinstance(data, bytes):
+        if b"\0" in data:
+            raise ConfigError(file, "", "is a binary file (it has NUL bytes), not YAML text")
+        try:
+            data = data.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise ConfigError(
+                file,
+                "",
+                f"is not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start}): not a YAML file",
+            ) from None
     try:
-        with p.open(encoding="utf-8") as fh:
-            return yaml.safe_load(fh)
+        return yaml.load(data, Loader=UniqueKeyLoader)  # a SafeLoader
+    except DuplicateKeyError as exc:
+        lines = sorted({exc.first_line + 1, exc.line + 1})
+        where = f"line {lines[0]}" if len(lines) == 1 else f"lines {lines[0]} and {lines[1]}"
+        rule = f"duplicate key ({where}); a key may appear once in a mapping"
+        raise ConfigError(file, str(exc.key), rule) from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark is not None else ""
-        raise ConfigError(str(p), "", f"invalid YAML{where}: {exc}") from exc
+        problem = getattr(exc, "problem", None) or str(exc)
+        raise ConfigError(file, "", f"invalid YAML{where}: {' '.join(str(problem).split())}") from None
+    except RecursionError:
+        raise ConfigError(file, "", "invalid YAML: nested too deeply") from None
+
+
+def read_yaml(path: str | Path) -> Any:
+    """Parse a YAML file (:func:`parse_yaml`); a missing, unreadable, binary or oversized file
+    and syntax errors become :class:`ConfigError` naming it."""
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(str(p), "", "is a folder, not a file" if p.is_dir() else "file not found")
+    try:
+        size = p.stat().st_size
+        if size > MAX_YAML_BYTES:
+            raise ConfigError(
+                str(p), "", f"is {size} bytes: too large for a YAML file (at most {MAX_YAML_BYTES})"
+            )
+        data = p.read_bytes()
+    except OSError as exc:
+        raise ConfigError(str(p), "", f"cannot read: {exc.strerror or exc}") from None
+    return parse_yaml(data, file=str(p))
 
 
 def builtin_ids(folder: str) -> tuple[str, ...]:

@@ -58,7 +58,12 @@ def ros_params_from_mapping(
             raise ConfigError(file, str(node), f"unknown node (known: {', '.join(sorted(schema))})")
         if not isinstance(section, Mapping) or set(section) != {"ros__parameters"}:
             raise ConfigError(file, str(node), "must contain exactly one key, ros__parameters")
-        params = dict(section["ros__parameters"] or {})
+        inner = section["ros__parameters"]
+        if inner is not None and not isinstance(inner, Mapping):
+            raise ConfigError(
+                file, f"{node}.ros__parameters", f"must be a mapping (got {type(inner).__name__})"
+            )
+        params = dict(inner or {})
         params.pop("use_sim_time", None)  # a ROS-level parameter every node accepts
         out[node] = from_mapping(schema[node], params, file=file, prefix=f"{node}.ros__parameters")
     for node, cls in schema.items():

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from amrdock.config._validate import builtin_ids, from_mapping, read_builtin_or_file, rule
+from amrdock.description.robot import load_robot
 from amrdock.errors import ConfigError, ScenarioError
 from amrdock.geometry.se2 import SE2
 from amrdock.geometry.se3 import SE3
@@ -108,6 +109,10 @@ class World:
     boxes: tuple[Box, ...] = ()
     rack_rows: tuple[RackRow, ...] = ()
     mannequins: tuple[Mannequin, ...] = ()
+
+    def __post_init__(self) -> None:
+        if not all(math.isfinite(v) and v > 0.0 for v in self.size):
+            raise ValueError(f"size: both extents must be finite and > 0 m (got {list(self.size)})")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -295,6 +300,27 @@ def _check_world(sc: Scenario, file: str) -> None:
             raise ScenarioError(file, f"docks[{i}].pose", "dock is outside the world")
 
 
+def _check_references(sc: Scenario, file: str) -> None:
+    """The robot and every marker dictionary and id exist (checked here, not when a run needs them)."""
+    from amrdock.perception.markers import aruco_dictionary  # noqa: PLC0415 (OpenCV only once a file is loaded)
+
+    try:
+        load_robot(sc.robot)
+    except ConfigError as exc:
+        raise ScenarioError(file, "robot", f"unknown robot {sc.robot!r} ({exc.rule})") from None
+    for name, dock_type in sc.dock_types.items():
+        for i, marker in enumerate(dock_type.markers):
+            key = f"dock_types.{name}.markers[{i}]"
+            try:
+                ids = int(aruco_dictionary(marker.dictionary).bytesList.shape[0])
+            except ConfigError as exc:
+                raise ScenarioError(file, f"{key}.dictionary", exc.rule) from None
+            if marker.id >= ids:
+                raise ScenarioError(
+                    file, f"{key}.id", f"must be < {ids}, the size of {marker.dictionary} (got {marker.id})"
+                )
+
+
 def load_scenario(id_or_path: str | Path) -> Scenario:
     """Load a built-in scenario by id or any scenario YAML by path.
 
@@ -304,4 +330,5 @@ def load_scenario(id_or_path: str | Path) -> Scenario:
     data, file = read_builtin_or_file(id_or_path, "scenarios", "scenario")
     sc = from_mapping(Scenario, data, file=file)
     _check_world(sc, file)
+    _check_references(sc, file)
     return sc

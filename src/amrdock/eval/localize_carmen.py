@@ -35,12 +35,12 @@ from amrdock.localization import (
     Localizer,
     NeoLocalizationParams,
     Observation,
-    load_localization_params,
 )
 from amrdock.localization.carmen import CarmenLog, LaserRecord, match_scans, read_carmen
 from amrdock.localization.params import LaserModelType, RobotModelType
 from amrdock.maps.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from amrdock.maps.io import load_map, save_map
+from amrdock.stack.config import load_stack_config
 
 __all__ = [
     "CSAIL_AMCL_OVERRIDES",
@@ -261,10 +261,18 @@ def localize_carmen(
         raise ConfigError("<localize>", "measurements", "must be 'all' or 'held_out'")
     raw = log if isinstance(log, CarmenLog) else read_carmen(log)
     grid = map_yaml if isinstance(map_yaml, OccupancyGrid) else load_map(map_yaml)
-    node_params = params if params is not None else load_localization_params(params_file)[_NODE[localizer]]
+    # the whole file is checked: a misspelled node is an error, not silently the defaults
+    node_params = params if params is not None else getattr(load_stack_config(params_file), _NODE[localizer])
     loc: Localizer = LOCALIZERS[localizer](grid, node_params, np.random.default_rng(seed))
     ref = reference if isinstance(reference, CarmenLog) or reference is None else read_carmen(reference)
     pairs = _pair_with_reference(raw, ref)
+    if ref is not None and not pairs:
+        raise ConfigError(
+            ref.source,
+            "reference",
+            f"none of its {len(ref.lasers)} scans has the ranges of a scan of {raw.source}:"
+            " not a corrected log of the same run",
+        )
     excluded = {k for k, ri in pairs.items() if ri in set(exclude_reference)}
     first = min(pairs) if pairs else 0
     odom = (

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import gzip
 import math
+import zlib
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -115,10 +116,18 @@ def _floats(tokens: list[str], file: str, line: int) -> list[float]:
         raise CarmenError(file, line, f"expected numbers: {exc}") from None
 
 
+def _count(token: str, file: str, line: int, what: str) -> int:
+    """A non-negative count (``181``; CARMEN writes some as ``181.0``)."""
+    value = _floats([token], file, line)[0]
+    if not (math.isfinite(value) and value >= 0 and value == int(value)):
+        raise CarmenError(file, line, f"{what} must be a non-negative integer (got {token!r})")
+    return int(value)
+
+
 def _parse_flaser(tok: list[str], file: str, line: int) -> LaserRecord:
     if len(tok) < 2:
         raise CarmenError(file, line, "FLASER: missing the number of readings")
-    n = int(_floats(tok[1:2], file, line)[0])
+    n = _count(tok[1], file, line, "FLASER: the number of readings")
     if n < 2 or len(tok) < 2 + n + 7:
         raise CarmenError(file, line, f"FLASER: expected {n} readings, 6 pose values and a timestamp")
     vals = _floats(tok[2 : 2 + n + 7], file, line)
@@ -142,12 +151,12 @@ def _parse_robotlaser(tok: list[str], file: str, line: int) -> LaserRecord:
     if len(head) < 8:
         raise CarmenError(file, line, "ROBOTLASER1: truncated header")
     start, _fov, res, max_range = head[1], head[2], head[3], head[4]
-    n = int(head[7])
+    n = _count(tok[8], file, line, "ROBOTLASER1: the number of readings")
     i = 9 + n
     if len(tok) < i + 1:
         raise CarmenError(file, line, f"ROBOTLASER1: expected {n} readings")
     ranges = np.asarray(_floats(tok[9:i], file, line), dtype=np.float64)
-    m = int(_floats(tok[i : i + 1], file, line)[0])
+    m = _count(tok[i], file, line, "ROBOTLASER1: the number of remissions")
     j = i + 1 + m
     if len(tok) < j + 12:
         raise CarmenError(file, line, "ROBOTLASER1: expected poses, velocities and a timestamp")
@@ -193,25 +202,46 @@ def parse_carmen(lines: Iterable[str], *, source: str = "<lines>") -> CarmenLog:
     return CarmenLog(source, params, tuple(odom), tuple(lasers))
 
 
-def _lines(path: Path) -> Iterator[str]:
+def _lines(path: Path, read: list[int]) -> Iterator[str]:
+    """The text lines of ``path`` (gunzipped for ``.gz``); ``read[0]`` counts the lines given."""
     if path.suffix == ".gz":
         with gzip.open(path, "rt", encoding="ascii", errors="replace") as fh:
-            yield from fh
+            for text in fh:
+                read[0] += 1
+                yield text
     else:
         with path.open(encoding="ascii", errors="replace") as fh:
-            yield from fh
+            for text in fh:
+                read[0] += 1
+                yield text
 
 
 def read_carmen(path: str | Path) -> CarmenLog:
     """Read a CARMEN log file (``.gz`` is decompressed).
 
     Raises:
-        CarmenError: the file is missing or a record is malformed (file and line named).
+        CarmenError: the file is missing, unreadable, a truncated or corrupt gzip stream, has
+            no laser record at all (an empty or binary file), or a record is malformed
+            (file and line named).
     """
     p = Path(path)
     if not p.is_file():
-        raise CarmenError(str(p), 0, "file not found")
-    return parse_carmen(_lines(p), source=str(p))
+        raise CarmenError(str(p), 0, "is a folder, not a log file" if p.is_dir() else "file not found")
+    read = [0]
+    try:
+        log = parse_carmen(_lines(p, read), source=str(p))
+    except EOFError:
+        raise CarmenError(str(p), read[0] + 1, "the gzip stream ends early: the file is truncated") from None
+    except (OSError, zlib.error) as exc:
+        text = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        raise CarmenError(str(p), read[0] + 1, f"cannot read: {text}") from None
+    if not log.lasers:
+        raise CarmenError(
+            str(p),
+            read[0],
+            f"no laser record (FLASER or ROBOTLASER1) in {read[0]} line(s): empty, or not a CARMEN log",
+        )
+    return log
 
 
 def match_scans(raw: tuple[LaserRecord, ...], reference: tuple[LaserRecord, ...]) -> list[int]:
