@@ -34,6 +34,7 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from amrdock.errors import RecordingError
 from amrdock.messages import ros_type_name, to_ros_dict
+from amrdock.runtime._signals import signals_deferred
 from amrdock.runtime.bus import Bus
 
 __all__ = ["Recorder", "bag_typestore", "to_ros"]
@@ -183,22 +184,25 @@ class Recorder:
         if self._closed:
             return
         typename, ros = to_ros(msg)
-        conn = self._connections.get(topic)
-        if conn is None:
-            latched = self._bus.topics[topic].latched
-            conn = self._writer.add_connection(
-                topic, typename, typestore=self._ts, offered_qos_profiles=[_qos(latched)]
-            )
-            self._connections[topic] = conn
-            self.counts[topic] = 0
-        self._writer.write(conn, now_ns, self._ts.serialize_cdr(ros, typename))
-        self.counts[topic] += 1
+        data = self._ts.serialize_cdr(ros, typename)
+        with signals_deferred():  # SIGINT/SIGTERM never leave half a record in the chunk
+            conn = self._connections.get(topic)
+            if conn is None:
+                latched = self._bus.topics[topic].latched
+                conn = self._writer.add_connection(
+                    topic, typename, typestore=self._ts, offered_qos_profiles=[_qos(latched)]
+                )
+                self._connections[topic] = conn
+                self.counts[topic] = 0
+            self._writer.write(conn, now_ns, data)
+            self.counts[topic] += 1
 
     def close(self) -> None:
         """Finalize the bag (idempotent)."""
         if not self._closed:
             self._closed = True
-            self._writer.close()
+            with signals_deferred():  # a second Ctrl-C must not cut the footer short
+                self._writer.close()
 
     def __enter__(self) -> Recorder:
         return self
