@@ -23,8 +23,9 @@ def _reason(exc: OSError) -> str:
 
 
 def _make_dir(folder: Path, target: Path, key: str) -> None:
-    if folder.exists() and not folder.is_dir():
-        raise ConfigError(str(target), key, f"cannot write: {folder} is a file, not a folder")
+    existing = next((p for p in (folder, *folder.parents) if p.exists()), None)
+    if existing is not None and not existing.is_dir():
+        raise ConfigError(str(target), key, f"cannot write: {existing} is a file, not a folder")
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

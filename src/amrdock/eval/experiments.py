@@ -482,9 +482,10 @@ def _loc_setup(config: RunConfig) -> tuple[Mapping[str, Any], OccupancyGrid]:
 
 
 def _loc_check(config: RunConfig) -> None:
-    from amrdock.localization import load_localization_params  # noqa: PLC0415
+    from amrdock.stack.config import load_stack_config  # noqa: PLC0415
 
-    load_localization_params(config.params)  # a bad --params fails before any trial
+    # a bad --params fails before any trial; the whole file is checked (a misspelled node too)
+    load_stack_config(config.params)
 
 
 def _loc_trial(config: RunConfig, index: int) -> TrialResult:
