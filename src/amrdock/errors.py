@@ -6,7 +6,7 @@ third-party exceptions are translated in the one module that calls the library.
 
 from __future__ import annotations
 
-__all__ = ["AmrdockError", "ConfigError", "RecordingError", "ScenarioError", "SimError"]
+__all__ = ["AmrdockError", "BagError", "ConfigError", "RecordingError", "ScenarioError", "SimError"]
 
 
 class AmrdockError(Exception):
@@ -38,3 +38,7 @@ class SimError(AmrdockError):
 
 class RecordingError(AmrdockError):
     """A recording could not be written."""
+
+
+class BagError(AmrdockError):
+    """A bag could not be read (missing, not rosbag2, unknown topic or type)."""

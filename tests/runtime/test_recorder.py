@@ -30,6 +30,9 @@ EXPECTED_TOPICS = {
     "/camera/camera_info",
     "/ground_truth/camera_pose",
     "/cmd_vel",
+    "/clock",  # written by the recorder
+    "/robot_description",
+    "/battery_state",  # the sim battery
 }
 
 
@@ -41,7 +44,9 @@ def _record(room: Scenario, path: Path, seconds: float) -> dict[str, int]:
         for _ in range(int(seconds * 10)):
             session.bus.publish("/cmd_vel", Twist(Vector3(0.3, 0.0, 0.0), Vector3(0.0, 0.0, 0.2)))
             session.scheduler.run_for(0.1)
-        assert rec.counts == {k: v for k, v in counts.items() if k in rec.counts}
+        assert {k: v for k, v in rec.counts.items() if k != "/clock"} == {
+            k: v for k, v in counts.items() if k in rec.counts
+        }
     session.close()
     return rec.counts
 

@@ -33,7 +33,7 @@ def test_the_demo_navigates_in_the_room_and_records_it(tmp_path: Path, room: Sce
         "/cloud",
         "/odom",
         "/tf",
-        "/amcl_pose",
+        "/localization_pose",
     }
 
 

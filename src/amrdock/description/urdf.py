@@ -12,12 +12,20 @@ __all__ = ["static_transforms", "to_urdf"]
 
 
 def _fmt(values: tuple[float, ...] | list[float]) -> str:
-    return " ".join(f"{v:.10g}" for v in values)
+    return " ".join(f"{v + 0.0:.10g}" for v in values)  # + 0.0: no "-0"
+
+
+def _body_height_m(robot: RobotDescription) -> float:
+    return robot.height_m - robot.ground_clearance_m
 
 
 def static_transforms(robot: RobotDescription) -> list[tuple[str, str, SE3]]:
-    """``(parent, child, child_in_parent)`` for every fixed frame of the robot (REP 105 names)."""
-    out: list[tuple[str, str, SE3]] = []
+    """``(parent, child, child_in_parent)`` for every fixed frame of the robot (REP 105 names):
+    ``base_link`` (the body's centre) and the sensor mounts, all under ``base_footprint``."""
+    body_z = robot.ground_clearance_m + _body_height_m(robot) / 2
+    out: list[tuple[str, str, SE3]] = [
+        ("base_footprint", "base_link", SE3.from_xyz_rpy((0.0, 0.0, body_z), (0.0, 0.0, 0.0)))
+    ]
     for lidar in robot.lidars:
         out.append(("base_footprint", lidar.name, lidar.mount))
     cam = robot.camera
@@ -57,7 +65,7 @@ def to_urdf(robot: RobotDescription) -> str:
     """URDF XML text: ``base_footprint`` with the body and every sensor frame as fixed joints."""
     root = ET.Element("robot", name=robot.name)
     ET.SubElement(root, "link", name="base_footprint")
-    body_h = robot.height_m - robot.ground_clearance_m
+    body_h = _body_height_m(robot)
     _box_link(
         root,
         "base_link",
@@ -65,12 +73,9 @@ def to_urdf(robot: RobotDescription) -> str:
         z=0.0,
         mass=robot.mass_kg,
     )
-    j = ET.SubElement(root, "joint", name="base_link_joint", type="fixed")
-    ET.SubElement(j, "parent", link="base_footprint")
-    ET.SubElement(j, "child", link="base_link")
-    ET.SubElement(j, "origin", xyz=_fmt([0.0, 0.0, robot.ground_clearance_m + body_h / 2]), rpy="0 0 0")
     for parent, child, pose in static_transforms(robot):
-        ET.SubElement(root, "link", name=child)
+        if child != "base_link":  # the body link above has its box
+            ET.SubElement(root, "link", name=child)
         joint = ET.SubElement(root, "joint", name=f"{child}_joint", type="fixed")
         ET.SubElement(joint, "parent", link=parent)
         ET.SubElement(joint, "child", link=child)

@@ -225,7 +225,7 @@ def run_localization(
         for name, stack in run.stacks.items():
             node = stack.localizer.spec.name
             full = f"{stack.namespace}/{node}" if stack.namespace else node
-            samples[name].update_ms = run.host.update_ms(full, stack.config.localizer.pose_topic)
+            samples[name].update_ms = run.host.update_ms(full, stack.pose_topic)
         return result
     finally:
         session.close()

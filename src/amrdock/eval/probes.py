@@ -127,7 +127,7 @@ class PoseProbe:
         self._tol_ns = round(tolerance_s * 1e9)
         self._from_ns = round(score_from_s * 1e9)
         self.samples = PoseSamples()
-        bus.subscribe(stack.topic(stack.config.localizer.pose_topic), self._on_pose)
+        bus.subscribe(stack.topic(stack.pose_topic), self._on_pose)
 
     def _on_pose(self, msg: object) -> None:
         assert isinstance(msg, PoseWithCovarianceStamped)

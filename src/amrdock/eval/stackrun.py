@@ -19,8 +19,10 @@ from amrdock.geometry.se2 import SE2
 from amrdock.geometry.se3 import quat_from_yaw
 from amrdock.localization.interfaces import covariance_6x6
 from amrdock.maps.grid import OccupancyGrid
+from amrdock.maps.msg import grid_to_msg
 from amrdock.messages import (
     Header,
+    OccupancyGridMsg,
     Point,
     Pose,
     PoseWithCovariance,
@@ -91,13 +93,15 @@ def start_stack_run(
     ``configs``: one config (hosted without a namespace), or name -> config (each
     hosted under ``/<name>``; the first one's mux drives the base). ``grid``: the
     map (default: the scenario's lidar-plane map at 5 cm, what ``amrdock map
-    export`` writes). ``rngs``: each stack's
+    export`` writes; latched on ``/map``). ``rngs``: each stack's
     randomness (default: children of ``seed``). ``timer``: a wall clock for the
     stacks' planner timings (benchmarks).
     """
     session = make_session(scenario, seed=seed, options=options)
     robot = session.sim.robot
     grid = grid if grid is not None else world_map(session.sim.world, scenario.world.size)
+    session.bus.advertise("/map", OccupancyGridMsg, latched=True)  # map_server's latched map
+    session.bus.publish("/map", grid_to_msg(grid, Time.from_ns(session.bus.now_ns)), publisher="map_server")
     docks = dock_database_from_scenario(scenario)
     named = {"": configs} if isinstance(configs, StackConfig) else dict(configs)
     streams = np.random.SeedSequence(seed).spawn(len(named) + 1)[1:]

@@ -41,7 +41,9 @@ from amrdock.messages import (
 from amrdock.stack.node import NodeSpec, Outputs, Port
 from amrdock.stack.tf import TfError, TransformLookup
 
-__all__ = ["LocalizerInput", "LocalizerNode", "LocalizerNodeParams"]
+__all__ = ["DEFAULT_POSE_TOPIC", "LocalizerInput", "LocalizerNode", "LocalizerNodeParams"]
+
+DEFAULT_POSE_TOPIC = "/localization_pose"  # a localizer's pose when nothing names it (not AMCL's)
 
 
 class LocalizerInput(enum.Enum):
@@ -60,6 +62,10 @@ class LocalizerNodeParams:
     select the cloud points used (``None``: the merger's values, which
     :func:`~amrdock.stack.build.build_stack` fills in); ``transform_tolerance_s`` is
     how far past the newest ``odom -> base_footprint`` an observation may be placed.
+    ``pose_topic`` names the pose output honestly per localizer (``None``: what
+    :func:`~amrdock.stack.build.build_stack` picks for the localizer kind, ``/amcl_pose``
+    for AMCL and ``/localization_pose`` for the scan matcher; a node built directly
+    without one publishes on ``/localization_pose``).
     """
 
     input: LocalizerInput = LocalizerInput.CLOUD
@@ -68,7 +74,7 @@ class LocalizerNodeParams:
     min_height_m: float | None = None
     max_height_m: float | None = None
     transform_tolerance_s: float = field(default=0.1, metadata=rule(ge=0.0, le=5.0))
-    pose_topic: str = "/amcl_pose"
+    pose_topic: str | None = None
     odom_frame: str = "odom"
     base_frame: str = "base_footprint"
     map_frame: str = "map"
@@ -98,6 +104,7 @@ class LocalizerNode:
     ) -> None:
         self.localizer, self.tf = localizer, tf
         self.params = p = params or LocalizerNodeParams()
+        self.pose_topic: str = p.pose_topic or DEFAULT_POSE_TOPIC
         inputs = [Port("/initialpose", PoseWithCovarianceStamped)]
         if p.input in (LocalizerInput.SCAN, LocalizerInput.BOTH):
             inputs.append(Port("/scan", LaserScan))
@@ -107,7 +114,7 @@ class LocalizerNode:
             name,
             inputs=tuple(inputs),
             outputs=(
-                Port(p.pose_topic, PoseWithCovarianceStamped),
+                Port(self.pose_topic, PoseWithCovarianceStamped),
                 Port("/tf", TFMessage),
                 Port("/diagnostics", DiagnosticArray),
             ),
@@ -172,7 +179,7 @@ class LocalizerNode:
         if est is not None:
             self.last = est
             self.updates += 1
-            out.append((p.pose_topic, pose_message(est, p.map_frame)))
+            out.append((self.pose_topic, pose_message(est, p.map_frame)))
             values = (
                 KeyValue("mode", est.mode.value),
                 *(KeyValue(k, f"{v:.6g}") for k, v in est.info.items()),
