@@ -63,6 +63,13 @@ def _parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--out", type=Path, default=Path("demo_out"))
     p.add_argument("--record", type=Path, default=None, help="write a rosbag2 MCAP bag directory")
+    p.add_argument(
+        "--camera-format",
+        choices=["raw", "jpeg", "png"],
+        default="raw",
+        help="camera in the bag: raw rgb8 Image or CompressedImage (/camera/image_raw/compressed)",
+    )
+    p.add_argument("--no-markers", action="store_true", help="no /markers/* MarkerArray topics in the bag")
     p.add_argument("--seed", type=int, default=None)
     p.add_argument("--no-camera", action="store_true")
 
@@ -97,6 +104,7 @@ def _parser() -> argparse.ArgumentParser:
 
     _add_bench(sub)
     _add_ros(sub)
+    _add_bag(sub)
     return ap
 
 
@@ -104,6 +112,7 @@ def _cmd_demo(a: argparse.Namespace) -> int:
     from amrdock.config.paths import prepare_new_path, prepare_output_dir
     from amrdock.config.scenario import load_scenario
     from amrdock.eval.demo import run_demo
+    from amrdock.eval.viz import CameraFormat
     from amrdock.stack.config import load_stack_config
 
     _non_negative_seed(a.seed)
@@ -113,9 +122,10 @@ def _cmd_demo(a: argparse.Namespace) -> int:
     if a.record is not None:
         prepare_new_path(a.record, key="--record", what="recording")
     res = run_demo(
-        sc, start=a.start, out_dir=a.out, record=a.record, seed=a.seed, camera=not a.no_camera, config=config
-    )
-    print(f"amrdock demo: {res.scenario}, {res.start} -> the dock's staging pose, the stack driving itself")
+        sc, start=a.start, out_dir=a.out, record=a.record, seed=a.seed, camera=not a.no_camera, config=config,
+        camera_format=CameraFormat(a.camera_format), markers=not a.no_markers,
+    )  # fmt: skip
+    print(f"amrdock demo: {res.scenario}, {res.start} -> the dock, the stack driving itself")
     outcome = "succeeded" if res.succeeded else f"{res.status} (code {res.error_code}: {res.error_msg})"
     print(
         f"  navigation {outcome} in {res.nav_time_s:.1f} s (time-optimal bound {res.bound_s:.1f} s)"
@@ -135,6 +145,18 @@ def _cmd_demo(a: argparse.Namespace) -> int:
             f"  dock contact as the stack believes it (markers + localization) vs truth: "
             f"{res.dock_err_mm:.1f} mm, {res.dock_err_deg:.2f} deg"
         )
+    d = res.docking
+    if d is not None:
+        outcome = "docked" if d.succeeded else f"{d.status} (code {d.error_code}: {d.error_msg})"
+        phases = ", ".join(f"{k.lower()} {v:.1f} s" for k, v in d.phases_s.items())
+        print(
+            f"  DockRobot: {outcome}, code {d.error_code}, retries {d.retries}; phases from the goal: {phases}"
+        )
+        print(
+            f"  staging to docked: {d.staging_to_docked_s:.2f} s   true final error in the dock frame:"
+            f" x {d.err_x_mm:+.2f} mm, y {d.err_y_mm:+.2f} mm, yaw {d.err_yaw_deg:+.3f} deg"
+        )
+        print(f"  battery: {'charging' if d.charging else 'not charging'} at {d.current_a:+.1f} A")
     print(
         f"  sim time {res.sim_time_s:.1f} s, wall {res.wall_time_s:.1f} s"
         f" (x{res.sim_time_s / max(res.wall_time_s, 1e-9):.1f})"
@@ -142,7 +164,8 @@ def _cmd_demo(a: argparse.Namespace) -> int:
     print(f"  overview: {res.overview_png}" + (f"   camera: {res.camera_png}" if res.camera_png else ""))
     if res.bag is not None:
         print(f"  bag: {res.bag} ({sum(res.message_counts.values())} messages)")
-    return EXIT_OK if res.succeeded and res.collisions == 0 else EXIT_ERROR
+    docked = res.docking is None or res.docking.succeeded
+    return EXIT_OK if res.succeeded and docked and res.collisions == 0 else EXIT_ERROR
 
 
 def _cmd_map(a: argparse.Namespace) -> int:
@@ -274,6 +297,41 @@ def _add_ros(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     s.add_argument("--wait-for-subscriber", metavar="TOPIC", default=None, help="start once TOPIC is read")
 
 
+def _add_bag(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    p = sub.add_parser("bag", help="inspect, export and plot rosbag2 bags (ours or a real robot's)")
+    bsub = p.add_subparsers(dest="bag_command", required=True)
+    i = bsub.add_parser("info", help="topics, types, counts, rates, duration")
+    i.add_argument("bag", type=Path)
+    c = bsub.add_parser("to-csv", help="one CSV per topic, fields flattened (like ros2bag_convert)")
+    c.add_argument("bag", type=Path)
+    c.add_argument("--topic", action="append", default=None, help="repeat for several (default: all)")
+    c.add_argument("--out", type=Path, required=True, help="output folder")
+    c.add_argument("--max-array", type=int, default=1024, help="longer arrays become one summary column")
+    g = bsub.add_parser("plot", help="covariance, true error, dock pose spread, trajectory (PNG)")
+    g.add_argument("bag", type=Path)
+    g.add_argument("--out", type=Path, required=True, help="output folder")
+    g.add_argument("--pose-topic", default=None, help="the localizer's pose (default: found in the bag)")
+
+
+def _cmd_bag(a: argparse.Namespace) -> int:
+    from amrdock.eval.bag_tools import bag_plot, bag_to_csv, format_info
+    from amrdock.runtime.bag_read import bag_summary
+
+    if a.bag_command == "info":
+        print(format_info(bag_summary(a.bag)))
+    elif a.bag_command == "to-csv":
+        for topic, (path, rows) in bag_to_csv(a.bag, a.out, a.topic, max_array=a.max_array).items():
+            print(f"{topic}: {rows} rows -> {path}")
+    else:
+        rep = bag_plot(a.bag, a.out, pose_topic=a.pose_topic)
+        print(f"localizer pose topic: {rep.pose_topic or 'none found'}")
+        for path in rep.written:
+            print(f"wrote {path}")
+        for why in rep.skipped:
+            print(f"skipped {why}")
+    return EXIT_OK
+
+
 def _ros_python() -> Path:
     """The ROS venv's python: this one if it is the ROS venv, else ``$AMRDOCK_ROS_VENV`` or the
     checkout's ``.venv-ros`` (rclpy lives only there, never in ``amrdock``)."""
@@ -310,6 +368,7 @@ COMMANDS = {
     "bench": _cmd_bench,
     "localize": _cmd_localize,
     "ros": _cmd_ros,
+    "bag": _cmd_bag,
 }
 
 

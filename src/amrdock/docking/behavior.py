@@ -183,6 +183,7 @@ class ApproachAndDock:
         self._nav_id: int | None = None
         self._ctrl_id: int | None = None
         self._ctrl_reached = False
+        self._frozen_contact: SE2 | None = None
         self._estimate: DockEstimate | None = None
         self._visible_since_s: float | None = None
         self._search: YawSweep | None = None
@@ -284,6 +285,7 @@ class ApproachAndDock:
         self._nav_id = None
         self._ctrl_id = None
         self._ctrl_reached = False
+        self._frozen_contact = None
         self._estimate = None
         self._visible_since_s = None
         self._search = None
@@ -333,6 +335,8 @@ class ApproachAndDock:
         return e.stamp_s >= since_s - 1e-9 and now_s - e.stamp_s <= self.params.estimate_max_age_s
 
     def _contact_in_base(self) -> SE2 | None:
+        if self._frozen_contact is not None:
+            return self._robot.inverse() * self._frozen_contact
         return None if self._estimate is None else self._robot.inverse() * self._estimate.contact_in_fixed
 
     def _commands(self, now_s: float, out: _Out, finish: Finish[DockRobotResult] | None) -> DockingCommands:
@@ -471,6 +475,7 @@ class ApproachAndDock:
         self._set(DockingState.CONTROLLING, ThesisState.GO_TO_DOCK, now_s)
         self._ctrl_id = self._new_id()
         self._ctrl_reached = False
+        self._frozen_contact = None
         self._search = None
         self._drive(out)
 
@@ -501,6 +506,7 @@ class ApproachAndDock:
                 self._thesis = ThesisState.GO_TO_DOCK
                 self._ctrl_id = self._new_id()  # a new controller run from here
                 self._ctrl_reached = False
+                self._frozen_contact = None
                 self._drive(out)
                 return
             if self._visible_since_s is None:
@@ -513,7 +519,9 @@ class ApproachAndDock:
                     )
                 out.twist = twist
             return
-        if now_s - self._estimate.stamp_s > p.dock_lost_timeout_s:
+        # lost only matters while approaching: a robot stopped at the contact may be too close for
+        # the camera to see the whole dock, and the dock does not move
+        if not self._ctrl_reached and now_s - self._estimate.stamp_s > p.dock_lost_timeout_s:
             out.stop()
             self._thesis = ThesisState.READ_POSE
             self._search_start_s = now_s
@@ -537,8 +545,11 @@ class ApproachAndDock:
         if rep is not None and rep.request_id == self._ctrl_id:
             if rep.status is ControllerStatus.FAILED:
                 raise FailedToControlError(f"docking controller failed: {rep.message or 'no message'}")
-            if rep.status is ControllerStatus.REACHED:
+            if rep.status is ControllerStatus.REACHED and not self._ctrl_reached:
                 self._ctrl_reached = True
+                # the docked test judges the target the controller converged on: at the contact the
+                # camera is too close for the estimate to improve on it (it only degrades)
+                self._frozen_contact = self._estimate.contact_in_fixed
         if not self._ctrl_reached:
             self._drive(out)
             return

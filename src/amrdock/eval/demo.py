@@ -22,16 +22,20 @@ import numpy as np
 from amrdock.config.scenario import Scenario
 from amrdock.control import time_optimal_bound
 from amrdock.description.robot import RobotDescription
+from amrdock.docking import DockRobotGoal
 from amrdock.errors import ConfigError
 from amrdock.eval.overview import save_image, save_overview
 from amrdock.eval.probes import DockProbe, PoseProbe, TruthTrack
 from amrdock.eval.stackrun import publish_initial_pose, start_stack_run
 from amrdock.eval.stats import distribution
+from amrdock.eval.viz import CameraFormat, add_recording_viz
 from amrdock.geometry.se2 import SE2, wrap_angle
 from amrdock.messages import Image, LaserScan, NavPath
-from amrdock.runtime.recorder import Recorder
+from amrdock.runtime.recorder import DEFAULT_EPOCH_NS, Recorder
+from amrdock.runtime.scheduler import Scheduler
 from amrdock.sim.simulator import SimOptions
 from amrdock.stack.action import GoalStatus
+from amrdock.stack.build import Stack
 from amrdock.stack.config import StackConfig, load_stack_config
 from amrdock.stack.nodes.navigation import NavigateToPoseGoal
 
@@ -51,8 +55,9 @@ class DemoResult:
     bound_s: float  # time-optimal along the first plan
     path_m: float  # driven (truth)
     plan_m: float  # first plan
-    final_pos_err_cm: float  # true base_footprint vs the staging pose
+    final_pos_err_cm: float  # true base_footprint vs the staging pose, on arrival
     final_yaw_err_deg: float
+    docking: DockingOutcome | None  # the DockRobot goal after the approach (None: not run)
     collisions: int
     protective_stops: int
     replans: int
@@ -67,6 +72,76 @@ class DemoResult:
     @property
     def succeeded(self) -> bool:
         return self.status == GoalStatus.SUCCEEDED.name
+
+
+@dataclass(frozen=True, slots=True)
+class DockingOutcome:
+    """A DockRobot goal as ground truth saw it: the result, the phase start times (s from the
+    goal), the staging-to-docked time, the true final error of ``base_footprint`` in the dock
+    contact frame (x along the dock axis, mm / deg) and whether the battery charges."""
+
+    status: str
+    error_code: int
+    error_msg: str
+    retries: int
+    phases_s: dict[str, float]
+    staging_to_docked_s: float
+    err_x_mm: float
+    err_y_mm: float
+    err_yaw_deg: float
+    charging: bool
+    current_a: float
+
+    @property
+    def succeeded(self) -> bool:
+        return self.status == GoalStatus.SUCCEEDED.name
+
+
+def run_docking(
+    stack: Stack, sched: Scheduler, truth: TruthTrack, scenario: Scenario, *, timeout_s: float
+) -> DockingOutcome:
+    """Dock at the scenario's dock from where the robot stands (a DockRobot goal without
+    navigation to the staging pose), wait for the result, and score it against ground truth."""
+    dock_id = scenario.dock().id
+    t0 = sched.now_ns
+    h = stack.docking.send_goal(
+        DockRobotGoal(use_dock_id=True, dock_id=dock_id, navigate_to_staging_pose=False),
+        t0,
+        keep_feedback=True,
+    )
+    while not h.done and (sched.now_ns - t0) * 1e-9 < timeout_s:
+        sched.run_for(0.1)
+    if not h.done:
+        h.cancel()
+        sched.run_for(0.2)
+    t_end = h.ended_ns if h.ended_ns is not None else sched.now_ns
+    sched.run_for(0.5)  # docked: the robot must stay put while it charges
+    phases: dict[str, float] = {}
+    for fb in h.feedback_log:
+        phases.setdefault(fb.state.name, fb.docking_time_s)
+    start = phases.get("INITIAL_PERCEPTION", 0.0)
+    docked_at = phases.get("WAIT_FOR_CHARGE", (t_end - t0) * 1e-9)
+    pose = truth.latest
+    e = (
+        scenario.contact_in_map(dock_id).inverse() * pose
+        if pose is not None
+        else SE2(math.nan, math.nan, math.nan)
+    )
+    res = h.result
+    battery = stack.docking.charge
+    return DockingOutcome(
+        status=h.status.name,
+        error_code=int(res.error_code) if res is not None else -1,
+        error_msg=res.error_msg if res is not None else "timeout",
+        retries=res.num_retries if res is not None else 0,
+        phases_s=phases,
+        staging_to_docked_s=docked_at - start,
+        err_x_mm=1000.0 * e.x,
+        err_y_mm=1000.0 * e.y,
+        err_yaw_deg=math.degrees(e.yaw),
+        charging=battery is not None and battery.charging,
+        current_a=battery.current_a if battery is not None else 0.0,
+    )
 
 
 def _scan_points_in_map(scans: dict[str, LaserScan], pose: SE2, robot: RobotDescription) -> np.ndarray:
@@ -93,11 +168,17 @@ def run_demo(
     record: Path | None = None,
     seed: int | None = None,
     camera: bool = True,
+    dock: bool = True,
     timeout_s: float = 150.0,
     config: StackConfig | None = None,
+    camera_format: CameraFormat = CameraFormat.RAW,
+    markers: bool = True,
+    epoch_ns: int = DEFAULT_EPOCH_NS,
 ) -> DemoResult:
-    """Navigate from ``start`` to the dock's staging pose with the stack in the loop; write
-    pictures (and a bag)."""
+    """Navigate from ``start`` to the dock's staging pose with the stack in the loop, then (with
+    ``dock`` and the camera) dock with a DockRobot goal and charge; write
+    pictures (and a bag: ``camera_format`` raw or compressed, the marker topics when
+    ``markers``, sim time 0 written as ``epoch_ns``)."""
     if start not in scenario.starts:
         raise ConfigError(
             scenario.id, f"starts.{start}", f"no such start (known: {', '.join(scenario.starts)})"
@@ -134,7 +215,13 @@ def run_demo(
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(11,)))
     exy = rng.normal(0.0, 0.05, 2)
     err = SE2(float(exy[0]), float(exy[1]), math.radians(float(rng.normal(0.0, 1.0))))
-    recorder = Recorder(record, bus) if record is not None else None
+    recorder = None
+    if record is not None:
+        sizes = [m.size_m for m in scenario.dock_types[scenario.dock().type].markers]
+        exclude = add_recording_viz(
+            bus, stack, robot.footprint(), marker_sizes_m=sizes, camera_format=camera_format, markers=markers
+        )
+        recorder = Recorder(record, bus, epoch_ns=epoch_ns, exclude=exclude)
     t0 = time.perf_counter()
     try:
         with recorder if recorder is not None else contextlib.nullcontext():
@@ -145,7 +232,11 @@ def run_demo(
             while not handle.done and (sched.now_ns - t_goal) * 1e-9 < timeout_s:
                 sched.run_for(0.2)
             t_end = handle.ended_ns if handle.ended_ns is not None else sched.now_ns
-            sched.run_for(2.0)  # stand at the staging pose: the dock filter settles
+            sched.run_for(0.5)  # at the staging pose
+            at_staging = truth.latest or start_pose
+            docking = None
+            if dock and camera and handle.status is GoalStatus.SUCCEEDED:
+                docking = run_docking(stack, sched, truth, scenario, timeout_s=60.0)
     finally:
         session.close()
     wall = time.perf_counter() - t0
@@ -182,8 +273,9 @@ def run_demo(
         bound_s=bound,
         path_m=path_m,
         plan_m=plan_m,
-        final_pos_err_cm=100.0 * math.hypot(final.x - goal.x, final.y - goal.y),
-        final_yaw_err_deg=abs(math.degrees(wrap_angle(final.yaw - goal.yaw))),
+        final_pos_err_cm=100.0 * math.hypot(at_staging.x - goal.x, at_staging.y - goal.y),
+        final_yaw_err_deg=abs(math.degrees(wrap_angle(at_staging.yaw - goal.yaw))),
+        docking=docking,
         collisions=session.sim.collisions,
         protective_stops=stack.safety.stops if stack.safety is not None else 0,
         replans=res.replans if res is not None else 0,

@@ -139,6 +139,11 @@ class DockingNode:
         self._pending_undock: GoalHandle[UndockRobotGoal, None, UndockRobotResult] | None = None
         self.docked_type: str | None = None
 
+    @property
+    def charge(self) -> ChargeState | None:
+        """The last battery report (``None`` before the first)."""
+        return self._charge
+
     # ------------------------------------------------------------------ actions
     def send_goal(
         self, goal: DockRobotGoal, now_ns: int, *, keep_feedback: bool = False
