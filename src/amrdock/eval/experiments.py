@@ -672,3 +672,61 @@ register(
         timing_fields=frozenset({"planner_ms"}),
     )
 )
+
+
+# ---- docking
+def _docking_units(config: RunConfig) -> list[tuple[str, str, int]]:
+    from amrdock.eval.bench_docking import docking_units  # noqa: PLC0415
+
+    return docking_units(config.trials)
+
+
+def _docking_check(config: RunConfig) -> None:
+    from amrdock.stack.config import load_stack_config  # noqa: PLC0415
+
+    load_stack_config(config.params or "amr-v1")
+
+
+def _docking_trial(config: RunConfig, index: int) -> TrialResult:
+    from amrdock.config.scenario import load_scenario  # noqa: PLC0415
+    from amrdock.eval.bench_docking import CONDITIONS, run_docking_trial  # noqa: PLC0415
+
+    condition, method, k = _docking_units(config)[index]
+    return run_docking_trial(
+        load_scenario(CONDITIONS[condition]),
+        method=method,
+        condition=condition,
+        seed=config.seed + k,
+        params=config.params,
+    )
+
+
+def _docking_rows(config: RunConfig, results: Sequence[TrialResult], report_dir: Path | None) -> Rows:
+    from amrdock.eval.bench_docking import docking_rows  # noqa: PLC0415
+
+    return docking_rows(results)
+
+
+def _docking_describe(config: RunConfig, index: int, result: TrialResult) -> str:
+    condition, method, k = _docking_units(config)[index]
+    ok = "ok" if result["success"] else f"FAILED ({result['error_code']}: {result['error_msg']})"
+    return (
+        f"{condition} {method} #{k + 1}: {ok} {result['time_s']:.2f} s (bound {result['bound_s']:.2f} s),"
+        f" x {result['err_x_mm']:+.2f} y {result['err_y_mm']:+.2f} mm yaw {result['err_yaw_deg']:+.3f} deg,"
+        f" retries {result['retries']}"
+    )
+
+
+register(
+    Experiment(
+        name="docking",
+        help="DockRobot from randomized staging poses, every controller on the same trials",
+        trial=_docking_trial,
+        aggregate=_docking_rows,
+        default_trials=10,
+        trial_count=lambda c: len(_docking_units(c)),
+        describe=_docking_describe,
+        flags=frozenset({"--params"}),
+        check=_docking_check,
+    )
+)

@@ -1,0 +1,159 @@
+"""``amrdock bench docking``: the last metre (thesis 5.3) with the stack in the loop.
+
+Each trial puts the robot at the dock's staging pose moved by a random offset
+(uniform ±0.3 m lateral, ±15 deg yaw, drawn from the trial's seed), gives it its
+pose as ``/initialpose``, lets the localizer and the dock filter settle for
+``settle_s``, and sends a DockRobot goal without navigation to the staging pose.
+The stack (perception on the camera, the docking server with the controller
+under test, protective fields, mux) drives; the battery charges when the contacts
+close. Every controller runs the same trials (same offsets, same sensor noise).
+
+Methods: the docking controllers ``thesis_p``, ``graceful``, ``amrdock``.
+Conditions: ``default_noise`` (``benchmark_room-v1``'s V dock and noise) and
+``thesis_dock`` (``benchmark_room_single-v1``: the thesis's single 0.15 m marker).
+The issue's ``camera_real``, ``mount_error`` and ``mount_error_taught`` need the
+camera errors and teach-in, which are not built yet: they are not rows.
+
+Per trial: success (DockRobot succeeded *and* the true error is within the
+docked test's tolerance), the true final error of ``base_footprint`` in the dock
+contact frame (x along the dock axis, y across, yaw), ``time_s`` from the goal to
+the docked test (WAIT_FOR_CHARGE), ``bound_s`` (the kinematic lower bound for the
+offset, :func:`~amrdock.control.docking.time_optimal_dock_bound`), retries and the
+result code.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from amrdock.config.scenario import Scenario
+from amrdock.control.docking import time_optimal_dock_bound
+from amrdock.docking import DockRobotGoal
+from amrdock.eval.probes import TruthTrack
+from amrdock.eval.stackrun import publish_initial_pose, start_stack_run
+from amrdock.eval.stats import distribution
+from amrdock.geometry.se2 import SE2
+from amrdock.sim.simulator import SimOptions
+from amrdock.stack.action import GoalStatus
+from amrdock.stack.config import StackConfig, load_stack_config
+from amrdock.stack.nodes.docking import DockingControllerKind
+
+__all__ = ["CONDITIONS", "METHODS", "docking_rows", "docking_units", "run_docking_trial"]
+
+METHODS = ("thesis_p", "graceful", "amrdock")
+CONDITIONS: Mapping[str, str] = {
+    "default_noise": "benchmark_room-v1",
+    "thesis_dock": "benchmark_room_single-v1",
+}
+
+
+def docking_units(trials: int) -> list[tuple[str, str, int]]:
+    """``(condition, method, k)``: every method on the same ``(condition, k)``."""
+    return [(c, m, k) for c in CONDITIONS for k in range(trials) for m in METHODS]
+
+
+def docking_config(method: str, params: str | None) -> StackConfig:
+    """The stack of a method: the parameter file's (default ``amr-v1``) with the docking controller set."""
+    cfg = load_stack_config(params or "amr-v1")
+    ds = replace(cfg.docking_server, controller=DockingControllerKind(method))
+    return replace(cfg, docking_server=ds)
+
+
+def staging_offset(seed: int) -> SE2:
+    """The trial's offset of the start from the staging pose (in the staging frame)."""
+    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(13,)))
+    return SE2(0.0, float(rng.uniform(-0.3, 0.3)), math.radians(float(rng.uniform(-15.0, 15.0))))
+
+
+def run_docking_trial(
+    scenario: Scenario,
+    *,
+    method: str,
+    condition: str,
+    seed: int,
+    params: str | None = None,
+    settle_s: float = 1.5,
+    timeout_s: float = 60.0,
+) -> dict[str, Any]:
+    """One docking from a randomized staging pose; returns its measurements (JSON-ready)."""
+    dock_id = scenario.dock().id
+    staging = scenario.staging_in_map(dock_id)
+    start = staging * staging_offset(seed)
+    cfg = docking_config(method, params)
+    run = start_stack_run(scenario, cfg, seed=seed, options=SimOptions(camera=True, start_pose=start))
+    try:
+        bus, sched, stack = run.session.bus, run.session.scheduler, run.stack
+        truth = TruthTrack(bus)
+        publish_initial_pose(bus, stack, start, std_xy_m=0.05, std_yaw_rad=math.radians(1.0))
+        sched.run_for(settle_s)
+        t0 = sched.now_ns
+        goal = DockRobotGoal(use_dock_id=True, dock_id=dock_id, navigate_to_staging_pose=False)
+        h = stack.docking.send_goal(goal, t0, keep_feedback=True)
+        while not h.done and (sched.now_ns - t0) * 1e-9 < timeout_s:
+            sched.run_for(0.1)
+        if not h.done:
+            h.cancel()
+            sched.run_for(0.3)
+        sched.run_for(0.3)  # docked: measured standing
+        contact = scenario.contact_in_map(dock_id)
+        pose = truth.latest or start
+        e = contact.inverse() * pose
+        docked_at = next(
+            (f.docking_time_s for f in h.feedback_log if f.state.name == "WAIT_FOR_CHARGE"), math.nan
+        )
+        res = h.result
+        tol = cfg.docking_server.behavior
+        within = (
+            math.hypot(e.x, e.y) <= tol.docked_linear_tolerance_m
+            and abs(e.yaw) <= tol.docked_angular_tolerance_rad
+        )
+        succeeded = h.status is GoalStatus.SUCCEEDED
+        charge = stack.docking.charge
+        return {
+            "method": method,
+            "condition": condition,
+            "success": bool(succeeded and within),
+            "status": h.status.name,
+            "error_code": int(res.error_code) if res is not None else -1,
+            "error_msg": res.error_msg if res is not None else "timeout",
+            "retries": res.num_retries if res is not None else 0,
+            "err_x_mm": 1000.0 * e.x,
+            "err_y_mm": 1000.0 * e.y,
+            "err_yaw_deg": math.degrees(e.yaw),
+            "time_s": docked_at,
+            "bound_s": time_optimal_dock_bound(start.inverse() * contact, run.session.sim.robot.limits),
+            "collisions": run.session.sim.collisions,
+            "charging": bool(charge is not None and charge.charging),
+            "offset": [staging_offset(seed).y, staging_offset(seed).yaw],
+        }
+    finally:
+        run.close()
+
+
+def docking_rows(results: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """One row per ``method`` x ``condition`` (contract keys)."""
+    groups: dict[tuple[str, str], list[Mapping[str, Any]]] = {}
+    for r in results:
+        groups.setdefault((r["method"], r["condition"]), []).append(r)
+    rows = []
+    for (method, condition), rs in groups.items():
+        ok = [r for r in rs if r["success"]]
+        row: dict[str, Any] = {"method": method, "condition": condition, "trials": len(rs)}
+        row["success_rate"] = len(ok) / len(rs)
+        for key in ("err_x_mm", "err_y_mm", "err_yaw_deg"):
+            row[key] = distribution([abs(float(r[key])) for r in rs])
+        row["time_s"] = distribution([float(r["time_s"]) for r in ok if math.isfinite(float(r["time_s"]))])
+        row["bound_s"] = distribution([float(r["bound_s"]) for r in rs])
+        row["retries"] = distribution([float(r["retries"]) for r in rs])
+        codes: dict[str, int] = {}
+        for r in rs:
+            codes[str(r["error_code"])] = codes.get(str(r["error_code"]), 0) + 1
+        row["codes"] = codes
+        row["collisions"] = int(sum(int(r["collisions"]) for r in rs))
+        rows.append(row)
+    return rows
