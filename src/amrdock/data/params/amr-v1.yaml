@@ -19,12 +19,16 @@ amcl:
 # navigation: keep the planned path clear of the protective fields' side margin where there is room
 global_costmap:
   ros__parameters:
+    footprint_padding: 0.18  # > the protective stop field's margin (safety.stop_margin_m 0.15)
     inflation_layer:
       inflation_radius: 1.2
       cost_scaling_factor: 3.0
     obstacle_layer:  # plan around what the lidars see well ahead (nav2: 2.5 / 3.0 m)
       obstacle_max_range: 5.0
       raytrace_max_range: 6.0
+local_costmap:
+  ros__parameters:
+    footprint_padding: 0.18
 planner_server:
   ros__parameters:
     cost_travel_multiplier: 3.0

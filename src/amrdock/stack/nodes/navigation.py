@@ -164,7 +164,9 @@ class NavigatorParams:
     and any goal fails after ``goal_timeout_s``. Every ``replan_period_s`` a new plan
     from the current pose replaces the one being followed when it is shorter than
     ``replan_gain`` times what is left of it (a way that has cleared is taken).
-    ``round_corners`` replaces the plan's vertices by clear arcs
+    A robot held by its protective field for ``hold_limit_s`` in all without making
+    progress (something the costmap lets it pass but the field does not) backs up and
+    replans, as a recovery. ``round_corners`` replaces the plan's vertices by clear arcs
     (:func:`~amrdock.navigation.corners.round_corners`), so that a follower need not stop
     at them.
     """
@@ -179,6 +181,7 @@ class NavigatorParams:
     progress_timeout_s: float = field(default=20.0, metadata=rule(gt=0.0))
     goal_timeout_s: float = field(default=600.0, metadata=rule(gt=0.0))
     replan_period_s: float = field(default=2.0, metadata=rule(gt=0.0))
+    hold_limit_s: float = field(default=6.0, metadata=rule(gt=0.0))
     replan_gain: float = field(default=0.85, metadata=rule(gt=0.0, le=1.0))
     round_corners: bool = True
 
@@ -220,6 +223,8 @@ class _Active:
     progress_pose: SE2 | None = None
     progress_ns: int = 0
     stopped: bool = False
+    held_s: float = 0.0  # time held by the protective field since the last progress
+    held_last_ns: int | None = None
     blocked_at: tuple[float, float] | None = None
     planned_ns: int = 0
 
@@ -393,8 +398,14 @@ class NavigationNode:
             act.stopped = True
             act.phase = NavPhase.FOLLOWING
             self._feedback(now_ns, pose, act, math.nan, math.inf, phase=NavPhase.STOPPED)
-            act.progress_ns = now_ns  # waiting for a person is not a lack of progress
+            act.progress_ns = now_ns  # waiting for a person is not a lack of progress...
+            if act.held_last_ns is not None:
+                act.held_s += (now_ns - act.held_last_ns) * 1e-9
+            act.held_last_ns = now_ns
+            if act.held_s > self.params.hold_limit_s:  # ...but being held again and again is
+                return self._stop() + self._held(now_ns, pose, act)
             return self._stop()
+        act.held_last_ns = None
         if act.stopped and act.path is not None:  # resume: re-profile from the current state
             self.follower.set_path(act.path, now_s)
             act.stopped = False
@@ -414,6 +425,7 @@ class NavigationNode:
             turned = abs(wrap_angle(pose.yaw - act.progress_pose.yaw))
             if moved >= self.params.progress_distance_m or turned > 0.3:
                 act.progress_pose, act.progress_ns = pose, now_ns
+                act.held_s = 0.0
             elif (
                 now_ns - act.progress_ns
             ) * 1e-9 > self.params.progress_timeout_s and res.distance_remaining_m > 0.05:
@@ -516,6 +528,22 @@ class NavigationNode:
         return False
 
     # --------------------------------------------------------------- recoveries
+    def _held(self, now_ns: int, pose: SE2, act: _Active) -> Outputs:
+        """Held by the protective field too long: back up and replan (a recovery)."""
+        act.held_s = 0.0
+        act.recoveries += 1
+        act.blocked_at = act.blocked_at or (pose.x, pose.y)
+        if act.recoveries > self.params.max_recoveries:
+            return self._end(
+                now_ns,
+                GoalStatus.ABORTED,
+                NavErrorCode.FAILED_TO_MAKE_PROGRESS,
+                f"held by the protective field near ({pose.x:.2f}, {pose.y:.2f}) "
+                f"after {act.recoveries - 1} recoveries",
+            )
+        act.phase, act.backup_from, act.wait_since_ns = NavPhase.BACKING_UP, pose, now_ns
+        return []
+
     def _wait(self, now_ns: int, pose: SE2, act: _Active) -> Outputs:
         self._feedback(now_ns, pose, act, math.nan, math.inf, phase=NavPhase.WAITING)
         assert act.wait_since_ns is not None
