@@ -150,7 +150,8 @@ def _cmd_demo(a: argparse.Namespace) -> int:
         outcome = "docked" if d.succeeded else f"{d.status} (code {d.error_code}: {d.error_msg})"
         phases = ", ".join(f"{k.lower()} {v:.1f} s" for k, v in d.phases_s.items())
         print(
-            f"  DockRobot: {outcome}, code {d.error_code}, retries {d.retries}; phases from the goal: {phases}"
+            f"  DockRobot: {outcome}, code {d.error_code}, retries {d.retries};"
+            f" phases from the goal: {phases}"
         )
         print(
             f"  staging to docked: {d.staging_to_docked_s:.2f} s   true final error in the dock frame:"

@@ -8,6 +8,14 @@ the rosbags type store says what each field must be, and missing fields
 lives here. Latched topics
 (``/tf_static``) are offered as transient local. The bag is finalized when the
 recorder is closed, including on ``KeyboardInterrupt`` through ``with``.
+
+Time: sim time 0 is written as ``epoch_ns`` (default 2026-01-01T00:00:00Z), in
+the bag's log times *and* in every ``builtin_interfaces/Time`` of the messages
+(header stamps, ``map_load_time``, ``/clock``), so that a viewer shows a date and
+stamps agree with log times; durations are not shifted. The recorder writes
+``/clock`` (``rosgraph_msgs/Clock``) at the first message of every
+``clock_period_ns`` of sim time, unless the bus has its own ``/clock``. MCAP
+chunks are zstd-compressed (the one chunk compression ``rosbags`` writes).
 """
 
 from __future__ import annotations
@@ -28,16 +36,20 @@ from rosbags.interfaces import (
     QosReliability,
     QosTime,
 )
-from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 from rosbags.rosbag2.errors import WriterError
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from amrdock.errors import RecordingError
-from amrdock.messages import ros_type_name, to_ros_dict
+from amrdock.messages import Clock, Time, ros_type_name, to_ros_dict
 from amrdock.runtime._signals import signals_deferred
 from amrdock.runtime.bus import Bus
 
-__all__ = ["Recorder", "bag_typestore", "to_ros"]
+__all__ = ["DEFAULT_EPOCH_NS", "Recorder", "bag_typestore", "to_ros"]
+
+DEFAULT_EPOCH_NS = 1_767_225_600 * 1_000_000_000  # 2026-01-01T00:00:00Z: sim time 0 in a bag
+CLOCK_TOPIC = "/clock"
+_TIME = "builtin_interfaces/msg/Time"
 
 # Custom interfaces that are not in the Jazzy store, as their .msg text.
 CUSTOM_MSGS = {
@@ -100,7 +112,7 @@ def _default(ts: Any, desc: tuple[Any, Any]) -> Any:
     return []
 
 
-def _convert(ts: Any, value: Any, desc: tuple[Any, Any]) -> Any:
+def _convert(ts: Any, value: Any, desc: tuple[Any, Any], offset_ns: int) -> Any:
     kind, arg = desc
     if kind == Nodetype.BASE:
         name = arg[0]
@@ -108,34 +120,39 @@ def _convert(ts: Any, value: Any, desc: tuple[Any, Any]) -> Any:
             return PYTHON_CASTS[name](value)
         return int(value)
     if kind == Nodetype.NAME:
-        return _message(ts, value, arg)
+        if arg == _TIME and offset_ns:
+            t = Time.from_ns(int(value["sec"]) * 1_000_000_000 + int(value["nanosec"]) + offset_ns)
+            value = {"sec": t.sec, "nanosec": t.nanosec}
+        return _message(ts, value, arg, offset_ns)
     sub, _n = arg
     if sub[0] == Nodetype.BASE and sub[1][0] in NUMPY_DTYPES:
         return np.ascontiguousarray(np.asarray(value).reshape(-1), dtype=NUMPY_DTYPES[sub[1][0]])
-    return [_convert(ts, v, sub) for v in value]
+    return [_convert(ts, v, sub, offset_ns) for v in value]
 
 
-def _message(ts: Any, values: Mapping[str, Any], typename: str) -> Any:
-    """The rosbags ``typename`` message of ``values`` (:func:`to_ros_dict` data)."""
+def _message(ts: Any, values: Mapping[str, Any], typename: str, offset_ns: int = 0) -> Any:
+    """The rosbags ``typename`` message of ``values`` (:func:`to_ros_dict` data), every
+    nested ``builtin_interfaces/Time`` moved by ``offset_ns``."""
     cls = ts.types[typename]
     _, fields = ts.fielddefs[typename]
     kwargs = {}
     for fname, fdesc in fields:
         if fname in values:
-            kwargs[fname] = _convert(ts, values[fname], fdesc)
+            kwargs[fname] = _convert(ts, values[fname], fdesc, offset_ns)
         else:
             kwargs[fname] = _default(ts, fdesc)
     return cls(**kwargs)
 
 
-def to_ros(msg: object) -> tuple[str, Any]:
-    """``(ros_type_name, rosbags message)`` of one of our message dataclasses."""
+def to_ros(msg: object, *, epoch_ns: int = 0) -> tuple[str, Any]:
+    """``(ros_type_name, rosbags message)`` of one of our message dataclasses, its stamps
+    (every ``builtin_interfaces/Time``) moved by ``epoch_ns``."""
     try:
         typename = ros_type_name(msg)
         values = to_ros_dict(msg)
     except TypeError as exc:
         raise RecordingError(str(exc)) from exc
-    return typename, _message(bag_typestore(), values, typename)
+    return typename, _message(bag_typestore(), values, typename, epoch_ns)
 
 
 def _qos(latched: bool) -> Qos:
@@ -158,15 +175,42 @@ class Recorder:
 
     Use as a context manager (or call :meth:`close`); the bag is complete and
     readable even if the run is interrupted.
+
+    Args:
+        epoch_ns: the wall-clock time (ns since 1970, UTC) that sim time 0 is written as,
+            in log times and message stamps alike (``0``: raw sim time).
+        clock_period_ns: write ``/clock`` at most this often in sim time (``None``: never).
+        exclude: topics not to record: an entry ending in ``/`` is a prefix
+            (``"/ground_truth/"``: a bag as a real robot would record), else one topic.
+        compress: zstd-compress the MCAP chunks.
     """
 
-    def __init__(self, path: str | Path, bus: Bus) -> None:
+    def __init__(
+        self,
+        path: str | Path,
+        bus: Bus,
+        *,
+        epoch_ns: int = DEFAULT_EPOCH_NS,
+        clock_period_ns: int | None = 10_000_000,
+        exclude: tuple[str, ...] = (),
+        compress: bool = True,
+    ) -> None:
+        if epoch_ns < 0:
+            raise RecordingError(f"epoch_ns: must be >= 0 (got {epoch_ns})")
+        if clock_period_ns is not None and clock_period_ns <= 0:
+            raise RecordingError(f"clock_period_ns: must be > 0 or None (got {clock_period_ns})")
         self.path = Path(path)
+        self.epoch_ns = epoch_ns
+        self.exclude = exclude
+        self._clock_period_ns = None if CLOCK_TOPIC in bus.topics else clock_period_ns
+        self._next_clock_ns = 0
         if self.path.exists():
             raise RecordingError(f"{self.path}: already exists; refusing to overwrite a recording")
         self._ts = bag_typestore()
         try:
             self._writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
+            if compress:
+                self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
             self._writer.open()
         except WriterError as exc:
             raise RecordingError(f"{self.path}: cannot create bag: {exc}") from exc
@@ -180,21 +224,32 @@ class Recorder:
                 self._on_message(topic, msg, bus.now_ns)
         bus.tap(self._on_message)
 
+    def excluded(self, topic: str) -> bool:
+        """Whether ``topic`` is not recorded (see ``exclude``)."""
+        return any(topic == e or (e.endswith("/") and topic.startswith(e)) for e in self.exclude)
+
     def _on_message(self, topic: str, msg: object, now_ns: int) -> None:
         if self._closed:
             return
-        typename, ros = to_ros(msg)
+        if self._clock_period_ns is not None and now_ns >= self._next_clock_ns:
+            self._next_clock_ns = now_ns - now_ns % self._clock_period_ns + self._clock_period_ns
+            self._write(CLOCK_TOPIC, Clock(Time.from_ns(now_ns)), now_ns, latched=False)
+        if self.excluded(topic):
+            return
+        self._write(topic, msg, now_ns, latched=self._bus.topics[topic].latched)
+
+    def _write(self, topic: str, msg: object, now_ns: int, *, latched: bool) -> None:
+        typename, ros = to_ros(msg, epoch_ns=self.epoch_ns)
         data = self._ts.serialize_cdr(ros, typename)
         with signals_deferred():  # SIGINT/SIGTERM never leave half a record in the chunk
             conn = self._connections.get(topic)
             if conn is None:
-                latched = self._bus.topics[topic].latched
                 conn = self._writer.add_connection(
                     topic, typename, typestore=self._ts, offered_qos_profiles=[_qos(latched)]
                 )
                 self._connections[topic] = conn
                 self.counts[topic] = 0
-            self._writer.write(conn, now_ns, data)
+            self._writer.write(conn, now_ns + self.epoch_ns, data)
             self.counts[topic] += 1
 
     def close(self) -> None:
