@@ -81,7 +81,9 @@ def test_every_message_on_the_bus_has_a_ros_type_and_converts(
     topics = bus.topics
     for info in topics.values():
         assert info.msgtype in m.MESSAGE_TYPES, f"{info.name}: {info.msgtype.__name__} is not a message type"
-    assert {"/scan", "/cloud", "/odom", "/localization_pose", "/aruco_markers", "/tf", "/tf_static"} <= set(seen)
+    assert {"/scan", "/cloud", "/odom", "/localization_pose", "/aruco_markers", "/tf", "/tf_static"} <= set(
+        seen
+    )
     ts = bag_typestore()
     for topic, msg in seen.items():
         name, ros = to_ros(msg)

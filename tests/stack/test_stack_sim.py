@@ -84,7 +84,9 @@ def test_a_recorded_run_holds_the_stack_and_every_command(tmp_path: Path, room: 
     assert {("odom", "base_footprint"), ("map", "odom")} <= tfs
     with AnyReader([tmp_path / "bag"], default_typestore=bag_typestore()) as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}
-    assert {"/scan", "/cloud", "/odom", "/tf", "/localization_pose", "/tf_static", "/initialpose"} <= set(counts)
+    assert {"/scan", "/cloud", "/odom", "/tf", "/localization_pose", "/tf_static", "/initialpose"} <= set(
+        counts
+    )
     assert counts["/cmd_vel/teleop"] == 20 and counts["/cmd_vel"] == 20  # every command passed the mux
 
 
