@@ -8,14 +8,14 @@ twist command for ``base_footprint``, as a Nav2 controller plugin does
 from __future__ import annotations
 
 import enum
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray
 
-from amrdock.control.errors import ControlError
+from amrdock.control._registry import PluginRegistry, PluginSpec
 from amrdock.geometry.se2 import SE2
 
 __all__ = [
@@ -109,50 +109,10 @@ class PathFollower(Protocol):
 FollowerFactory = Callable[[object], PathFollower]
 
 
-@dataclass(frozen=True, slots=True)
-class FollowerSpec:
-    """A registered follower: its parameter dataclass and ``factory(params) -> PathFollower``."""
-
-    name: str
-    params_type: type
-    factory: FollowerFactory
-
-    def create(self, params: object | None = None) -> PathFollower:
-        """Build the follower with ``params`` (``None``: the parameter dataclass's defaults)."""
-        p = self.params_type() if params is None else params
-        if not isinstance(p, self.params_type):
-            raise ControlError(
-                f"follower {self.name!r} takes {self.params_type.__name__} (got {type(p).__name__})"
-            )
-        return self.factory(p)
+FollowerSpec = PluginSpec[PathFollower]  # a registered path follower: parameter dataclass and factory
 
 
-class FollowerRegistry:
+class FollowerRegistry(PluginRegistry[PathFollower]):
     """Named path followers; refuses duplicate names."""
 
-    def __init__(self) -> None:
-        self._specs: dict[str, FollowerSpec] = {}
-
-    def register(self, name: str, params_type: type, factory: FollowerFactory) -> None:
-        if name in self._specs:
-            raise ControlError(f"path follower {name!r} is already registered")
-        self._specs[name] = FollowerSpec(name, params_type, factory)
-
-    def spec(self, name: str) -> FollowerSpec:
-        if name not in self._specs:
-            known = ", ".join(self._specs)
-            raise ControlError(f"no path follower {name!r} (known: {known})")
-        return self._specs[name]
-
-    def create(self, name: str, params: object | None = None) -> PathFollower:
-        """Build the follower ``name`` with its ``params`` (``None``: defaults)."""
-        return self.spec(name).create(params)
-
-    def names(self) -> tuple[str, ...]:
-        return tuple(self._specs)
-
-    def __contains__(self, name: object) -> bool:
-        return name in self._specs
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(self._specs)
+    kind = "path follower"

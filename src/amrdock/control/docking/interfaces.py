@@ -13,11 +13,11 @@ twists are body twists in ``base_footprint`` (m/s, m/s, rad/s).
 from __future__ import annotations
 
 import enum
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
-from amrdock.control.errors import ControlError
+from amrdock.control._registry import PluginRegistry, PluginSpec
 from amrdock.control.interfaces import Twist2D
 from amrdock.geometry.se2 import SE2
 
@@ -92,50 +92,12 @@ class DockingController(Protocol):
 DockingFactory = Callable[[object], DockingController]
 
 
-@dataclass(frozen=True, slots=True)
-class DockingSpec:
-    """A registered docking controller: its parameter dataclass and ``factory(params)``."""
-
-    name: str
-    params_type: type
-    factory: DockingFactory
-
-    def create(self, params: object | None = None) -> DockingController:
-        """Build the controller with ``params`` (``None``: the parameter dataclass's defaults)."""
-        p = self.params_type() if params is None else params
-        if not isinstance(p, self.params_type):
-            raise ControlError(
-                f"docking controller {self.name!r} takes {self.params_type.__name__} (got {type(p).__name__})"
-            )
-        return self.factory(p)
+DockingSpec = PluginSpec[
+    DockingController
+]  # a registered docking controller: parameter dataclass and factory
 
 
-class DockingRegistry:
+class DockingRegistry(PluginRegistry[DockingController]):
     """Named docking controllers; refuses duplicate names."""
 
-    def __init__(self) -> None:
-        self._specs: dict[str, DockingSpec] = {}
-
-    def register(self, name: str, params_type: type, factory: DockingFactory) -> None:
-        if name in self._specs:
-            raise ControlError(f"docking controller {name!r} is already registered")
-        self._specs[name] = DockingSpec(name, params_type, factory)
-
-    def spec(self, name: str) -> DockingSpec:
-        if name not in self._specs:
-            known = ", ".join(self._specs)
-            raise ControlError(f"no docking controller {name!r} (known: {known})")
-        return self._specs[name]
-
-    def create(self, name: str, params: object | None = None) -> DockingController:
-        """Build the controller ``name`` with its ``params`` (``None``: defaults)."""
-        return self.spec(name).create(params)
-
-    def names(self) -> tuple[str, ...]:
-        return tuple(self._specs)
-
-    def __contains__(self, name: object) -> bool:
-        return name in self._specs
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(self._specs)
+    kind = "docking controller"
