@@ -92,9 +92,8 @@ class DockingController(Protocol):
 DockingFactory = Callable[[object], DockingController]
 
 
-DockingSpec = PluginSpec[
-    DockingController
-]  # a registered docking controller: parameter dataclass and factory
+# a registered docking controller: parameter dataclass and factory
+DockingSpec = PluginSpec[DockingController]
 
 
 class DockingRegistry(PluginRegistry[DockingController]):
