@@ -36,3 +36,7 @@ controller_server:
   ros__parameters:
     AmrdockFollowPath:
       yaw_blend_dist: 2.0  # turn to the goal's heading while braking (m of path)
+      # stop on the goal within 3 mm / 0.1 deg of what localization believes, so that the true
+      # error (adding the scan matcher's ~0.5 cm at the staging pose) stays within 1 cm
+      xy_goal_tolerance: 0.003
+      yaw_goal_tolerance: 0.0017
