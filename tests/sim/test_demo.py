@@ -43,3 +43,8 @@ def test_the_warehouse_demo_sees_the_dock_from_the_staging_pose(tmp_path: Path, 
     assert res.dock_err_mm is not None and res.dock_err_deg is not None
     assert res.dock_err_mm < 15.0 and res.dock_err_deg < 0.5  # markers + the stack's own localization
     assert res.camera_png is not None and res.camera_png.is_file()
+    assert (tmp_path / "out" / "trajectory.png").is_file() and (tmp_path / "out" / "trajectory.csv").is_file()
+    d = res.docking
+    assert d is not None and d.succeeded, d
+    assert abs(d.err_x_mm) < 3.0 and abs(d.err_y_mm) < 3.0 and abs(d.err_yaw_deg) < 0.15
+    assert d.charging and d.current_a > 0

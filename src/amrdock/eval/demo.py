@@ -24,13 +24,14 @@ from amrdock.control import time_optimal_bound
 from amrdock.description.robot import RobotDescription
 from amrdock.docking import DockRobotGoal
 from amrdock.errors import ConfigError
-from amrdock.eval.overview import save_image, save_overview
+from amrdock.eval.overview import save_image, save_overview, save_trajectory_plot
 from amrdock.eval.probes import DockProbe, PoseProbe, TruthTrack
 from amrdock.eval.stackrun import publish_initial_pose, start_stack_run
 from amrdock.eval.stats import distribution
 from amrdock.eval.viz import CameraFormat, add_recording_viz
 from amrdock.geometry.se2 import SE2, wrap_angle
 from amrdock.messages import Image, LaserScan, NavPath
+from amrdock.perception.draw import draw_detections
 from amrdock.runtime.recorder import DEFAULT_EPOCH_NS, Recorder
 from amrdock.runtime.scheduler import Scheduler
 from amrdock.sim.simulator import SimOptions
@@ -84,13 +85,14 @@ class DockingOutcome:
     error_code: int
     error_msg: str
     retries: int
-    phases_s: dict[str, float]
+    phases_s: dict[str, float]  # phase -> first entered (s from the goal)
     staging_to_docked_s: float
     err_x_mm: float
     err_y_mm: float
     err_yaw_deg: float
     charging: bool
     current_a: float
+    started_s: float | None = None  # sim time of the goal
 
     @property
     def succeeded(self) -> bool:
@@ -141,7 +143,22 @@ def run_docking(
         err_yaw_deg=math.degrees(e.yaw),
         charging=battery is not None and battery.charging,
         current_a=battery.current_a if battery is not None else 0.0,
+        started_s=t0 * 1e-9,
     )
+
+
+def _camera_picture(path: Path, images: list[Image], stack: Stack) -> Path | None:
+    """The last camera frame with the markers the stack detected in it drawn (when it has them)."""
+    if not images:
+        return None
+    perception = stack.perception
+    frame = images[-1].data
+    if perception is not None and perception.last_detections is not None:
+        stamp, detections = perception.last_detections
+        match = [im for im in images if im.header.stamp.to_ns() == stamp]
+        if match:
+            frame = draw_detections(match[-1].data, detections)
+    return save_image(path, frame)
 
 
 def _scan_points_in_map(scans: dict[str, LaserScan], pose: SE2, robot: RobotDescription) -> np.ndarray:
@@ -207,7 +224,7 @@ def run_demo(
         if isinstance(msg, LaserScan) and topic != stack.topic("/scan"):
             last_scans[msg.header.frame_id] = msg
         elif isinstance(msg, Image):
-            last_image[:] = [msg]
+            last_image[:] = [*last_image[-4:], msg]
         elif isinstance(msg, NavPath):
             plans.append(msg)
 
@@ -260,7 +277,21 @@ def run_demo(
         title=f"{scenario.id}: {start} -> staging pose (the stack navigating)",
         show_routes=False,
     )
-    cam_png = save_image(out_dir / "camera.png", last_image[0].data) if last_image else None
+    cam_png = _camera_picture(out_dir / "camera.png", last_image, stack)
+    log = np.asarray(truth.log, dtype=np.float64).reshape(-1, 7)
+    np.savetxt(
+        out_dir / "trajectory.csv",
+        log,
+        delimiter=",",
+        header="t_s,x_m,y_m,yaw_rad,vx_mps,vy_mps,wz_rps (true base_footprint in map; body twist)",
+        fmt="%.6f",
+    )
+    events = [(t_goal * 1e-9, "navigate")]
+    if docking is not None and docking.started_s is not None:
+        events += [(docking.started_s + v, k.lower()) for k, v in docking.phases_s.items()]
+    save_trajectory_plot(
+        out_dir / "trajectory.png", log, events=events, title=f"{scenario.id}: {start} -> dock"
+    )
     return DemoResult(
         scenario=scenario.id,
         start=start,

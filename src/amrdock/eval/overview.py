@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 from amrdock.config.scenario import Scenario
 from amrdock.maps.grid import FREE, OCCUPIED, OccupancyGrid
 
-__all__ = ["save_image", "save_overview"]
+__all__ = ["save_image", "save_overview", "save_trajectory_plot"]
 
 
 def save_overview(
@@ -93,4 +93,42 @@ def save_image(path: str | Path, rgb: NDArray[np.uint8]) -> Path:
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
     plt.imsave(out, rgb)
+    return out
+
+
+def save_trajectory_plot(
+    path: str | Path,
+    log: NDArray[np.float64],
+    *,
+    events: Sequence[tuple[float, str]] = (),
+    title: str = "",
+) -> Path:
+    """Write a PNG of a run: the path (x, y in map) and the body speeds over time.
+
+    ``log`` ``(N, 7)``: t_s, x_m, y_m, yaw_rad, vx_mps, vy_mps, wz_rps (``base_footprint``);
+    ``events``: ``(t_s, label)`` marked on the time axis (phase changes).
+    """
+    fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(12, 4.5), dpi=110)
+    if len(log):
+        ax0.plot(log[:, 1], log[:, 2], color="tab:orange")
+        ax0.plot(log[-1, 1], log[-1, 2], marker="o", color="tab:red")
+        ax1.plot(log[:, 0], log[:, 4], label="vx (m/s)")
+        ax1.plot(log[:, 0], log[:, 5], label="vy (m/s)")
+        ax1.plot(log[:, 0], log[:, 6], label="wz (rad/s)")
+    for t, label in events:
+        ax1.axvline(t, color="0.6", lw=0.8, ls=":")
+        ax1.annotate(label, (t, ax1.get_ylim()[1]), fontsize=6, rotation=90, va="top")
+    ax0.set_aspect("equal", adjustable="datalim")
+    ax0.set_xlabel("x [m] (map)")
+    ax0.set_ylabel("y [m] (map)")
+    ax0.set_title("true path")
+    ax1.set_xlabel("sim time [s]")
+    ax1.set_title("true body velocity")
+    ax1.legend(loc="lower right", fontsize=7)
+    fig.suptitle(title)
+    fig.tight_layout()
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out)
+    plt.close(fig)
     return out

@@ -44,6 +44,7 @@ class TruthTrack:
         self._p: list[SE2] = []
         self._keep_ns = round(keep_s * 1e9)
         self.path: list[tuple[float, float, float]] = []  # every sample (x, y, yaw)
+        self.log: list[tuple[float, float, float, float, float, float, float]] = []  # t_s, pose, body twist
         bus.subscribe("/ground_truth/odom", self._on_truth, privileged=True)
 
     def _on_truth(self, msg: object) -> None:
@@ -53,6 +54,8 @@ class TruthTrack:
         self._t.append(t)
         self._p.append(p)
         self.path.append((p.x, p.y, p.yaw))
+        tw = msg.twist.twist
+        self.log.append((t * 1e-9, p.x, p.y, p.yaw, tw.linear.x, tw.linear.y, tw.angular.z))
         cut = bisect.bisect_left(self._t, t - self._keep_ns)
         if cut:
             del self._t[:cut], self._p[:cut]

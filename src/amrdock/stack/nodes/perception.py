@@ -11,6 +11,7 @@ from amrdock.messages import (
     PoseWithCovarianceStamped,
     TFMessage,
 )
+from amrdock.perception.detector import Detection
 from amrdock.perception.dock_pose import DockPoseEstimate
 from amrdock.perception.docks import DockTypeEntry
 from amrdock.perception.node import DockPerceptionNode
@@ -64,6 +65,7 @@ class DockPerceptionStackNode:
         self._info: CameraInfo | None = None
         self._node: DockPerceptionNode | None = None
         self.last: DockPoseEstimate | None = None
+        self.last_detections: tuple[int, tuple[Detection, ...]] | None = None  # (image stamp ns, markers)
         self.images = 0
 
     def _place(self, stamp_ns: int, _image: Image) -> SE2 | None:
@@ -98,6 +100,7 @@ class DockPerceptionStackNode:
         res = self._node.on_image(image, self._info, base_in_fixed)
         self.images += 1
         self.last = res.result.estimate
+        self.last_detections = (image.header.stamp.to_ns(), res.result.detections)
         out: Outputs = [
             ("/aruco_markers", res.aruco_markers),
             ("/aruco_poses", res.aruco_poses),
