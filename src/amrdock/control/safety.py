@@ -53,7 +53,8 @@ _RECT = ((0.5, 0.4), (-0.5, 0.4), (-0.5, -0.4), (0.5, -0.4))
 class ProtectiveFieldParams:
     """``safety: ros__parameters`` (m, s, m/s^2, rad/s^2; ``footprint`` in ``base_footprint``).
 
-    ``footprint`` is a convex polygon (any vertex order). ``min_points``
+    ``footprint`` is a convex polygon (any vertex order); ``enabled`` false turns the
+    fields off (benchmarks with a scripted driver). ``min_points``
     points inside a zone violate it (noise rejection). ``decel_mps2`` /
     ``decel_rps2`` are the braking decelerations the zones assume (the
     base's acceleration limits); ``response_time_s`` covers the scan period
@@ -63,6 +64,7 @@ class ProtectiveFieldParams:
     """
 
     footprint: tuple[tuple[float, float], ...] = _RECT
+    enabled: bool = True
     stop_margin_m: float = field(default=0.15, metadata=rule(ge=0.0))
     slow_margin_m: float = field(default=0.2, metadata=rule(ge=0.0))
     decel_mps2: float = field(default=0.5, metadata=rule(gt=0.0))

@@ -71,7 +71,7 @@ class SafetyNode:
         if isinstance(msg, Twist):
             self._commanded = Twist2D(msg.linear.x, msg.linear.y, msg.angular.z)
             return []
-        if not isinstance(msg, LaserScan):
+        if not isinstance(msg, LaserScan) or not self.field.params.enabled:
             return []
         try:
             sensor = self.tf.lookup_se2("base_footprint", msg.header.frame_id)
