@@ -107,6 +107,7 @@ class NavPhase(enum.Enum):
     STOPPED = "stopped"  # held by the protective field
     WAITING = "waiting"  # path blocked, no way around yet
     BACKING_UP = "backing_up"
+    SETTLING = "settling"  # at the goal, waiting for localization to settle
 
 
 @dataclass(frozen=True, slots=True)
@@ -164,6 +165,10 @@ class NavigatorParams:
     and any goal fails after ``goal_timeout_s``. Every ``replan_period_s`` a new plan
     from the current pose replaces the one being followed when it is shorter than
     ``replan_gain`` times what is left of it (a way that has cleared is taken).
+    At the goal the robot stays until localization has settled: while ``map -> odom``
+    moved by more than ``settle_drift_m`` over the last ``settle_window_s`` (a belief still
+    catching up after the drive), it waits (at most ``settle_timeout_s``), then re-approaches
+    the goal if the settled belief is off it (at most ``max_reapproaches`` times).
     A robot held by its protective field for ``hold_limit_s`` in all without making
     progress (something the costmap lets it pass but the field does not) backs up and
     replans, as a recovery. ``round_corners`` replaces the plan's vertices by clear arcs
@@ -182,6 +187,10 @@ class NavigatorParams:
     goal_timeout_s: float = field(default=600.0, metadata=rule(gt=0.0))
     replan_period_s: float = field(default=2.0, metadata=rule(gt=0.0))
     hold_limit_s: float = field(default=6.0, metadata=rule(gt=0.0))
+    settle_drift_m: float = field(default=0.003, metadata=rule(gt=0.0))
+    settle_window_s: float = field(default=0.5, metadata=rule(gt=0.0, le=5.0))
+    settle_timeout_s: float = field(default=2.0, metadata=rule(ge=0.0, le=30.0))
+    max_reapproaches: int = field(default=2, metadata=rule(ge=0, le=10))
     replan_gain: float = field(default=0.85, metadata=rule(gt=0.0, le=1.0))
     round_corners: bool = True
 
@@ -224,6 +233,8 @@ class _Active:
     progress_ns: int = 0
     stopped: bool = False
     held_s: float = 0.0  # time held by the protective field since the last progress
+    settle_since_ns: int | None = None
+    reapproaches: int = 0
     held_last_ns: int | None = None
     blocked_at: tuple[float, float] | None = None
     planned_ns: int = 0
@@ -382,6 +393,8 @@ class NavigationNode:
                 out += self._maybe_shorter(now_ns, pose, act)
             if self._active is None:
                 return out
+        if act.phase is NavPhase.SETTLING:
+            return out + self._settle(now_ns, pose, act)
         if act.phase is NavPhase.WAITING:
             return out + self._wait(now_ns, pose, act)
         if act.phase is NavPhase.BACKING_UP:
@@ -412,7 +425,7 @@ class NavigationNode:
         res = self.follower.compute(pose, self._twist, now_s, max_speed_scale=scale)
         self._feedback(now_ns, pose, act, res.distance_remaining_m, res.eta_s, phase=NavPhase.FOLLOWING)
         if res.status is FollowerStatus.SUCCEEDED:
-            return self._stop() + self._end(now_ns, GoalStatus.SUCCEEDED, NavErrorCode.NONE, "")
+            return self._stop() + self._settle(now_ns, pose, act)
         if res.status is FollowerStatus.FAILED:
             act.recoveries += 1
             if act.recoveries > self.params.max_recoveries:
@@ -526,6 +539,51 @@ class NavigationNode:
             act.blocked_at = (float(ahead[k, 0]), float(ahead[k, 1]))
             return True
         return False
+
+    # -------------------------------------------------------------------- goal
+    def _drift_m(self, now_ns: int) -> float:
+        """How far ``map -> odom`` moved over the last settle window (m; inf if unknown)."""
+        w = round(self.params.settle_window_s * 1e9)
+        try:
+            a = self.tf.lookup_se2("map", "odom", now_ns - w, tolerance_ns=self._tol_ns)
+            b = self.tf.lookup_se2("map", "odom", now_ns, tolerance_ns=self._tol_ns)
+        except TfError:
+            return math.inf
+        return math.hypot(b.x - a.x, b.y - a.y) + 0.5 * abs(wrap_angle(b.yaw - a.yaw))
+
+    def _settle(self, now_ns: int, pose: SE2, act: _Active) -> Outputs:
+        """At the goal: succeed once localization is still; re-approach if it settled elsewhere."""
+        p = self.params
+        if act.settle_since_ns is None:
+            act.settle_since_ns = now_ns
+        act.phase = NavPhase.SETTLING
+        goal = act.handle.goal.pose
+        self._feedback(
+            now_ns, pose, act, math.hypot(goal.x - pose.x, goal.y - pose.y), 0.0, phase=NavPhase.SETTLING
+        )
+        waited = (now_ns - act.settle_since_ns) * 1e-9
+        if self._drift_m(now_ns) > p.settle_drift_m and waited < p.settle_timeout_s:
+            return self._stop()
+        act.settle_since_ns = None
+        c = self.controller
+        tol_xy, tol_yaw = (
+            (c.AmrdockFollowPath.xy_goal_tolerance, c.AmrdockFollowPath.yaw_goal_tolerance)
+            if c.follower is FollowerKind.AMRDOCK
+            else (c.FollowPath.xy_goal_tolerance, c.FollowPath.yaw_goal_tolerance)
+        )
+        off = (
+            math.hypot(goal.x - pose.x, goal.y - pose.y) > 2.0 * tol_xy
+            or abs(wrap_angle(goal.yaw - pose.yaw)) > 2.0 * tol_yaw
+        )
+        if off and act.reapproaches < p.max_reapproaches:
+            act.reapproaches += 1
+            act.phase = NavPhase.FOLLOWING
+            n = max(2, math.ceil(math.hypot(goal.x - pose.x, goal.y - pose.y) / 0.02) + 1)
+            xy = np.linspace([pose.x, pose.y], [goal.x, goal.y], n)
+            path = np.column_stack([xy, np.full(n, goal.yaw)])
+            self.follower.set_path(path, now_ns * 1e-9)
+            return []
+        return self._end(now_ns, GoalStatus.SUCCEEDED, NavErrorCode.NONE, "")
 
     # --------------------------------------------------------------- recoveries
     def _held(self, now_ns: int, pose: SE2, act: _Active) -> Outputs:
