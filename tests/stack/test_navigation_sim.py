@@ -134,3 +134,32 @@ def test_cancel_stops_the_robot_within_its_braking_distance(room: Scenario) -> N
     braking = vc * vc / (2.0 * acc) + vc * delay
     assert math.hypot(p1.x - p0.x, p1.y - p0.y) <= braking + 0.02
     assert still < 0.01
+
+
+def test_no_way_around_fails_with_a_code_and_a_message_and_a_new_goal_preempts(room: Scenario) -> None:
+    # the room split by unmapped partitions, the only passage closed by a pallet: no way to the dock
+    walls = (
+        Box(name="part_n", center=(5.0, 6.45), size=(1.0, 3.2, 1.0), kind=ObstacleKind.CLUTTER),
+        Box(name="part_s", center=(5.0, 1.55), size=(1.0, 3.2, 1.0), kind=ObstacleKind.CLUTTER),
+        Box(name="plug", center=(5.0, 4.0), size=(1.0, 1.8, 1.0), kind=ObstacleKind.PALLET),
+    )
+    sc = replace(room, world=replace(room.world, boxes=(*room.world.boxes, *walls)))
+    run, _truth = start(room, sc)
+    sched = run.session.scheduler
+    nav = run.stack.navigation
+    first = nav.send_goal(NavigateToPoseGoal(sc.staging_in_map(sc.dock().id)), sched.now_ns)
+    sched.run_for(0.5)
+    h = nav.send_goal(NavigateToPoseGoal(sc.staging_in_map(sc.dock().id)), sched.now_ns, keep_feedback=True)
+    assert first.status is GoalStatus.ABORTED and first.result is not None
+    assert first.result.error_msg == "preempted"
+    while not h.done and sched.now_ns < 90e9:
+        sched.run_for(0.5)
+    collisions = run.session.sim.collisions
+    run.close()
+    assert h.status is GoalStatus.ABORTED and h.result is not None
+    assert int(h.result.error_code) in (208, 106)  # no valid path / no progress
+    assert (
+        "blocked" in h.result.error_msg or "held" in h.result.error_msg or "no progress" in h.result.error_msg
+    )
+    assert h.result.recoveries >= 1
+    assert collisions == 0
