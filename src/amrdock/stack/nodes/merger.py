@@ -97,7 +97,8 @@ class ScanMergerNode:
         motion = self._twist if self.params.deskew else None
         merged = self.merger.merge(list(self._latest.values()), now_s=now_ns * 1e-9, motion=motion)
         self.last = merged
-        out += [("/cloud", merged.cloud), ("/scan", merged.scan)]
+        # the scan first: a node that takes both (a localizer fed both) pairs them on the cloud
+        out += [("/scan", merged.scan), ("/cloud", merged.cloud)]
         level = merged.diagnostics.level
         if level != self._last_level:
             self._last_level = level
