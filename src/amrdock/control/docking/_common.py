@@ -3,28 +3,38 @@
 from __future__ import annotations
 
 import math
+from typing import Protocol
 
 from amrdock.control.docking.interfaces import DockingFailure
 from amrdock.geometry.se2 import SE2
 
-__all__ = ["check_target", "clamp_scale", "step_dt"]
+__all__ = ["TargetLimits", "check_target", "clamp_scale", "step_dt"]
 
 
-def check_target(
-    target: SE2, *, max_target_dist: float, max_target_yaw: float, max_behind_dist: float
-) -> DockingFailure:
+class TargetLimits(Protocol):
+    """The target limits every docking controller's parameters carry (m, rad)."""
+
+    @property
+    def max_target_dist(self) -> float: ...
+    @property
+    def max_target_yaw(self) -> float: ...
+    @property
+    def max_behind_dist(self) -> float: ...
+
+
+def check_target(target: SE2, limits: TargetLimits) -> DockingFailure:
     """Why ``target`` (contact pose in ``base_footprint``) cannot be docked to, or ``NONE``.
 
-    Not finite -> ``TARGET_INVALID``; farther than ``max_target_dist`` (m) or
+    With ``limits``' values: not finite -> ``TARGET_INVALID``; farther than ``max_target_dist`` (m) or
     yawed more than ``max_target_yaw`` (rad) -> ``TARGET_TOO_FAR``; more than
     ``max_behind_dist`` (m) behind the base (``x < -max_behind_dist``) ->
     ``TARGET_BEHIND``.
     """
     if not all(math.isfinite(v) for v in (target.x, target.y, target.yaw)):
         return DockingFailure.TARGET_INVALID
-    if math.hypot(target.x, target.y) > max_target_dist or abs(target.yaw) > max_target_yaw:
+    if math.hypot(target.x, target.y) > limits.max_target_dist or abs(target.yaw) > limits.max_target_yaw:
         return DockingFailure.TARGET_TOO_FAR
-    if target.x < -max_behind_dist:
+    if target.x < -limits.max_behind_dist:
         return DockingFailure.TARGET_BEHIND
     return DockingFailure.NONE
 

@@ -138,12 +138,7 @@ class AmrdockDockingController:
         if self._latched is not None:
             return self._latched
         dist = math.hypot(target.x, target.y)
-        failure = check_target(
-            target,
-            max_target_dist=p.max_target_dist,
-            max_target_yaw=p.max_target_yaw,
-            max_behind_dist=p.max_behind_dist,
-        )
+        failure = check_target(target, p)
         if failure is not DockingFailure.NONE:
             self._latched = DockingOutput(Twist2D(), DockingStatus.FAILED, dist, failure)
             return self._latched

@@ -130,12 +130,7 @@ class GracefulDockingController:
         if self._start_s is None:
             self._start_s = now_s
         dist = math.hypot(target.x, target.y)
-        failure = check_target(
-            target,
-            max_target_dist=p.max_target_dist,
-            max_target_yaw=p.max_target_yaw,
-            max_behind_dist=p.max_behind_dist,
-        )
+        failure = check_target(target, p)
         if failure is DockingFailure.NONE and now_s - self._start_s > p.dock_approach_timeout:
             failure = DockingFailure.TIMEOUT
         if failure is not DockingFailure.NONE:
