@@ -33,13 +33,12 @@ import numpy as np
 
 from amrdock.config.scenario import Scenario
 from amrdock.control.docking import time_optimal_dock_bound
-from amrdock.docking import DockRobotGoal
+from amrdock.eval.demo import run_docking
 from amrdock.eval.probes import TruthTrack
 from amrdock.eval.stackrun import publish_initial_pose, start_stack_run
 from amrdock.eval.stats import distribution
 from amrdock.geometry.se2 import SE2
 from amrdock.sim.simulator import SimOptions
-from amrdock.stack.action import GoalStatus
 from amrdock.stack.config import StackConfig, load_stack_config
 from amrdock.stack.nodes.docking import DockingControllerKind
 
@@ -91,44 +90,28 @@ def run_docking_trial(
         truth = TruthTrack(bus)
         publish_initial_pose(bus, stack, start, std_xy_m=0.05, std_yaw_rad=math.radians(1.0))
         sched.run_for(settle_s)
-        t0 = sched.now_ns
-        goal = DockRobotGoal(use_dock_id=True, dock_id=dock_id, navigate_to_staging_pose=False)
-        h = stack.docking.send_goal(goal, t0, keep_feedback=True)
-        while not h.done and (sched.now_ns - t0) * 1e-9 < timeout_s:
-            sched.run_for(0.1)
-        if not h.done:
-            h.cancel()
-            sched.run_for(0.3)
-        sched.run_for(0.3)  # docked: measured standing
+        d = run_docking(stack, sched, truth, scenario, timeout_s=timeout_s)
         contact = scenario.contact_in_map(dock_id)
-        pose = truth.latest or start
-        e = contact.inverse() * pose
-        docked_at = next(
-            (f.docking_time_s for f in h.feedback_log if f.state.name == "WAIT_FOR_CHARGE"), math.nan
-        )
-        res = h.result
         tol = cfg.docking_server.behavior
         within = (
-            math.hypot(e.x, e.y) <= tol.docked_linear_tolerance_m
-            and abs(e.yaw) <= tol.docked_angular_tolerance_rad
+            math.hypot(d.err_x_mm, d.err_y_mm) <= 1000.0 * tol.docked_linear_tolerance_m
+            and abs(math.radians(d.err_yaw_deg)) <= tol.docked_angular_tolerance_rad
         )
-        succeeded = h.status is GoalStatus.SUCCEEDED
-        charge = stack.docking.charge
         return {
             "method": method,
             "condition": condition,
-            "success": bool(succeeded and within),
-            "status": h.status.name,
-            "error_code": int(res.error_code) if res is not None else -1,
-            "error_msg": res.error_msg if res is not None else "timeout",
-            "retries": res.num_retries if res is not None else 0,
-            "err_x_mm": 1000.0 * e.x,
-            "err_y_mm": 1000.0 * e.y,
-            "err_yaw_deg": math.degrees(e.yaw),
-            "time_s": docked_at,
+            "success": bool(d.succeeded and within),
+            "status": d.status,
+            "error_code": d.error_code,
+            "error_msg": d.error_msg,
+            "retries": d.retries,
+            "err_x_mm": d.err_x_mm,
+            "err_y_mm": d.err_y_mm,
+            "err_yaw_deg": d.err_yaw_deg,
+            "time_s": d.phases_s.get("WAIT_FOR_CHARGE", math.nan),
             "bound_s": time_optimal_dock_bound(start.inverse() * contact, run.session.sim.robot.limits),
             "collisions": run.session.sim.collisions,
-            "charging": bool(charge is not None and charge.charging),
+            "charging": d.charging,
             "offset": [staging_offset(seed).y, staging_offset(seed).yaw],
         }
     finally:

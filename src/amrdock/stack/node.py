@@ -22,12 +22,12 @@ and add it to :func:`amrdock.stack.build.build_stack`.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Generic, Protocol, TypeVar
 
 from amrdock.errors import AmrdockError
 
-__all__ = ["Node", "NodeSpec", "Outputs", "Port", "StampGate", "namespaced"]
+__all__ = ["Node", "NodeSpec", "Outputs", "Port", "StampGate"]
 
 Outputs = list[tuple[str, object]]  # (topic, message) pairs to publish, in order
 
@@ -88,15 +88,6 @@ class Node(Protocol):
     def on_tick(self, now_ns: int) -> Outputs:
         """Periodic work (only called when ``spec.period_ns`` is set)."""
         ...
-
-
-def namespaced(spec: NodeSpec, remap: Callable[[str], str]) -> NodeSpec:
-    """``spec`` with every port's topic passed through ``remap`` (ROS remapping)."""
-    return replace(
-        spec,
-        inputs=tuple(replace(p, topic=remap(p.topic)) for p in spec.inputs),
-        outputs=tuple(replace(p, topic=remap(p.topic)) for p in spec.outputs),
-    )
 
 
 T = TypeVar("T")
