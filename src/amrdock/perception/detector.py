@@ -38,6 +38,7 @@ Built-in detectors (see :data:`BUILTIN_DETECTORS`):
 from __future__ import annotations
 
 import enum
+import functools
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
@@ -117,6 +118,30 @@ class Detection:
 
     def shifted(self, dx: float, dy: float) -> Detection:
         return Detection(self.marker_id, self.corners_px + np.array([dx, dy]), self.dictionary)
+
+
+class _KeptDetector(pupil_apriltags.Detector):  # type: ignore[misc]
+    """A pupil-apriltags detector that is never destroyed: the binding's ``__del__``
+    (``apriltag_detector_destroy``) segfaults intermittently (seen in the test suite, from
+    ``bindings.py`` line 450); detectors are cached per configuration instead."""
+
+    def __del__(self) -> None:
+        return
+
+
+@functools.cache
+def _apriltag_detector(
+    family: str, threads: int, decimate: float, sigma: float, sharpening: float
+) -> pupil_apriltags.Detector:
+    """The one AprilTag 3 detector of a configuration (detection keeps no state between calls)."""
+    return _KeptDetector(
+        families=family,
+        nthreads=threads,
+        quad_decimate=decimate,
+        quad_sigma=sigma,
+        refine_edges=1,
+        decode_sharpening=sharpening,
+    )
 
 
 @runtime_checkable
@@ -264,25 +289,11 @@ class AprilTag3Detector:
         aruco_dictionary(dictionary)  # the OpenCV name must exist too (marker frames come from it)
         self._dictionary = dictionary
         self._name = name
-        self._full = pupil_apriltags.Detector(
-            families=family,
-            nthreads=threads,
-            quad_decimate=quad_decimate,
-            quad_sigma=quad_sigma,
-            refine_edges=1,
-            decode_sharpening=decode_sharpening,
-        )
+        self._full = _apriltag_detector(family, threads, quad_decimate, quad_sigma, decode_sharpening)
         self._roi = (
             self._full
             if roi_decimate == quad_decimate
-            else pupil_apriltags.Detector(
-                families=family,
-                nthreads=threads,
-                quad_decimate=roi_decimate,
-                quad_sigma=quad_sigma,
-                refine_edges=1,
-                decode_sharpening=decode_sharpening,
-            )
+            else _apriltag_detector(family, threads, roi_decimate, quad_sigma, decode_sharpening)
         )
 
     @property
