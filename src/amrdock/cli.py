@@ -48,6 +48,12 @@ def _add_bench(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         "--params", type=Path, default=None, help="ROS 2 parameter file or built-in id (thesis, amr-v1)"
     )
     p.add_argument("--data", type=Path, default=None, help="dataset folder (csail: mit_csail_2d)")
+    p.add_argument(
+        "--baseline-trials",
+        type=int,
+        default=None,
+        help="docking: run the baseline controllers on only the first K trials of each condition",
+    )
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -253,7 +259,14 @@ def _cmd_bench(a: argparse.Namespace) -> int:
 
     exp = get_experiment(a.experiment)
     config = make_config(
-        exp, trials=a.trials, seed=a.seed, scenario=a.scenario, params=a.params, data=a.data, report=a.report
+        exp,
+        trials=a.trials,
+        seed=a.seed,
+        scenario=a.scenario,
+        params=a.params,
+        data=a.data,
+        report=a.report,
+        baseline_trials=a.baseline_trials,
     )
     if a.workers < 1:
         raise ConfigError("<command line>", "--workers", f"must be >= 1 (got {a.workers})")

@@ -198,3 +198,24 @@ def test_trials_file_locations(tmp_path: Path) -> None:
         tmp_path / "new" / "t.jsonl", RunConfig(experiment="merge", trials=1, seed=0), resume=True
     )
     assert store.done == {} and (tmp_path / "new" / "t.jsonl").exists()
+
+
+def test_docking_baseline_trials_limit_only_the_baselines() -> None:
+    from amrdock.eval.bench_docking import CONDITIONS, docking_units
+
+    units = docking_units(5, baseline_trials=2)
+    for condition in CONDITIONS:
+        per = {
+            m: sorted(k for c, m2, k in units if c == condition and m2 == m) for m in ("amrdock", "thesis_p")
+        }
+        assert per["amrdock"] == [0, 1, 2, 3, 4]
+        assert per["thesis_p"] == [0, 1]  # the same first trials: same offsets and noise
+    assert len(docking_units(3)) == 3 * 3 * len(CONDITIONS)
+
+
+def test_baseline_trials_is_checked_and_only_for_docking() -> None:
+    with pytest.raises(ConfigError, match="--baseline-trials"):
+        make_config(get_experiment("docking"), trials=3, baseline_trials=4)
+    with pytest.raises(ConfigError, match="does not apply to bench approach"):
+        make_config(get_experiment("approach"), baseline_trials=1)
+    assert make_config(get_experiment("docking"), trials=3, baseline_trials=1).baseline_trials == 1

@@ -51,9 +51,17 @@ CONDITIONS: Mapping[str, str] = {
 }
 
 
-def docking_units(trials: int) -> list[tuple[str, str, int]]:
-    """``(condition, method, k)``: every method on the same ``(condition, k)``."""
-    return [(c, m, k) for c in CONDITIONS for k in range(trials) for m in METHODS]
+BASELINES = ("thesis_p", "graceful")
+
+
+def docking_units(trials: int, baseline_trials: int | None = None) -> list[tuple[str, str, int]]:
+    """``(condition, method, k)``: every method on the same ``(condition, k)``; the
+    baselines (``thesis_p``, ``graceful``, several times slower because of their
+    retries) only on the first ``baseline_trials`` of each condition when given."""
+    nb = trials if baseline_trials is None else baseline_trials
+    return [
+        (c, m, k) for c in CONDITIONS for k in range(trials) for m in METHODS if m not in BASELINES or k < nb
+    ]
 
 
 def docking_config(method: str, params: str | None) -> StackConfig:

@@ -72,7 +72,7 @@ __all__ = [
 
 Rows = list[dict[str, Any]]
 Aggregator = Callable[[RunConfig, Sequence[TrialResult], "Path | None"], Rows]
-OPTIONAL_FLAGS = ("--scenario", "--params", "--report", "--data")
+OPTIONAL_FLAGS = ("--scenario", "--params", "--report", "--data", "--baseline-trials")
 
 
 def _per_trial(config: RunConfig) -> int:
@@ -98,8 +98,8 @@ class Experiment:
     timing_fields: frozenset[str] = field(default_factory=frozenset)
 
     def __post_init__(self) -> None:
-        if not self.flags <= {"--params", "--report", "--data"}:  # --scenario: default_scenario
-            raise ValueError(f"experiment {self.name}: flags must be among --params, --report, --data")
+        if not self.flags <= set(OPTIONAL_FLAGS) - {"--scenario"}:  # --scenario: default_scenario
+            raise ValueError(f"experiment {self.name}: flags must be among {', '.join(OPTIONAL_FLAGS[1:])}")
         if self.default_trials < 1:
             raise ValueError(f"experiment {self.name}: default_trials must be >= 1")
 
@@ -145,10 +145,17 @@ def make_config(
     params: str | Path | None = None,
     data: str | Path | None = None,
     report: str | Path | None = None,
+    baseline_trials: int | None = None,
 ) -> RunConfig:
     """The run's :class:`RunConfig` from the command line's values (``None`` = not given):
     defaults filled in; a flag the experiment does not read is a :class:`ConfigError`."""
-    given = {"--scenario": scenario, "--params": params, "--report": report, "--data": data}
+    given = {
+        "--scenario": scenario,
+        "--params": params,
+        "--report": report,
+        "--data": data,
+        "--baseline-trials": baseline_trials,
+    }
     accepted = experiment.accepted_flags
     for flag, value in given.items():
         if value is not None and flag not in accepted:
@@ -166,6 +173,7 @@ def make_config(
         scenario=scenario if scenario is not None else experiment.default_scenario,
         params=None if params is None else str(params),
         data=None if data_ref is None else str(data_ref),
+        baseline_trials=baseline_trials,
     )
 
 
@@ -678,7 +686,7 @@ register(
 def _docking_units(config: RunConfig) -> list[tuple[str, str, int]]:
     from amrdock.eval.bench_docking import docking_units  # noqa: PLC0415
 
-    return docking_units(config.trials)
+    return docking_units(config.trials, config.baseline_trials)
 
 
 def _docking_check(config: RunConfig) -> None:
@@ -726,7 +734,7 @@ register(
         default_trials=10,
         trial_count=lambda c: len(_docking_units(c)),
         describe=_docking_describe,
-        flags=frozenset({"--params"}),
+        flags=frozenset({"--params", "--baseline-trials"}),
         check=_docking_check,
     )
 )

@@ -61,10 +61,17 @@ class RunConfig:
     scenario: str | None = None
     params: str | None = None
     data: str | None = None
+    baseline_trials: int | None = None
 
     def __post_init__(self) -> None:
         if self.trials < 1:
             raise ConfigError("<command line>", "--trials", f"must be >= 1 (got {self.trials})")
+        if self.baseline_trials is not None and not 1 <= self.baseline_trials <= self.trials:
+            raise ConfigError(
+                "<command line>",
+                "--baseline-trials",
+                f"must be between 1 and --trials ({self.trials}) (got {self.baseline_trials})",
+            )
         if self.seed < 0:
             raise ConfigError("<command line>", "--seed", f"must be >= 0 (got {self.seed})")
 
