@@ -230,8 +230,6 @@ def test_update_period_and_initialization_rules() -> None:
     beams = beams_from_points(corridor_points(SE2(5.0, 1.0, 0.0)), range_min=0.05, range_max=30.0)
     with pytest.raises(LocalizationError, match="no initial pose"):
         sm.update(Observation(0.0, (beams,)), SE2())
-    with pytest.raises(LocalizationError, match="global initialization is not supported"):
-        sm.global_initialize()
     sm.set_initial_pose(SE2(5.0, 1.0, 0.0))
     assert sm.update(Observation(0.0, (beams,)), SE2()) is not None
     assert sm.update(Observation(0.05, (beams,)), SE2()) is None  # loc_update_time = 100 ms

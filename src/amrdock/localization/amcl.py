@@ -114,6 +114,11 @@ class Amcl:
         idx = self.rng.integers(0, free.shape[0], size=n)
         self._reset(self._uniform(idx))
 
+    def request_nomotion_update(self) -> None:
+        """nav2 ``request_nomotion_update``: run the next update although the robot has not
+        moved (a stopped robot relocalizing)."""
+        self._force = True
+
     def _uniform(self, idx: NDArray[np.int64]) -> F64:
         free = self.field.free_xy
         res = self.field.res

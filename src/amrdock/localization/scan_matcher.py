@@ -86,6 +86,7 @@ from scipy.ndimage import distance_transform_edt
 from amrdock.geometry.se2 import SE2, wrap_angle
 from amrdock.localization.correlative import correlative_search
 from amrdock.localization.errors import LocalizationError
+from amrdock.localization.global_search import global_search
 from amrdock.localization.interfaces import ConstraintMode, PoseEstimate
 from amrdock.localization.observation import Observation
 from amrdock.localization.params import NeoLocalizationParams
@@ -376,7 +377,7 @@ class ScanMatcher:
     """
 
     name = "scan_matcher"
-    supports_global_initialization = False
+    supports_global_initialization = True  # a whole-map correlative search (:func:`global_search`)
 
     def __init__(self, grid: OccupancyGrid, params: NeoLocalizationParams, rng: np.random.Generator) -> None:
         self.params = params
@@ -388,6 +389,9 @@ class ScanMatcher:
         self._map_to_odom = SE2()
         self._initialized = False
         self._search_pending = False  # run a correlative search at the next update
+        # a relocalization request for the next update: ("local", window_xy_m, window_yaw_rad)
+        # or ("global", 0, 0); its match replaces the pose outright (gain 1)
+        self._reloc: tuple[str, float, float] | None = None
         self._last_odom: SE2 | None = None
         self._last_update_s: float | None = None
         self._last: PoseEstimate | None = None
@@ -423,7 +427,25 @@ class ScanMatcher:
         self._search_pending = True
 
     def global_initialize(self) -> None:
-        raise LocalizationError("scan_matcher: global initialization is not supported; set an initial pose")
+        """Forget the pose: the next update searches the whole map (:func:`global_search`) and
+        takes the best match outright; ``P`` and the seed spread go back to their maximum."""
+        if not self._initialized:
+            self.set_initial_pose(SE2())
+        self._reset_spread()
+        self._reloc = ("global", 0.0, 0.0)
+
+    def relocalize(self, window_xy_m: float, window_yaw_rad: float) -> None:
+        """Search ``+-window_xy_m`` (m) / ``+-window_yaw_rad`` (rad) around the current pose at the
+        next update (a widened correlative search) and take the best match outright."""
+        self._reset_spread()
+        self._reloc = ("local", float(window_xy_m), float(window_yaw_rad))
+
+    def _reset_spread(self) -> None:
+        p = self.params
+        self.sample_std_xy = p.max_sample_std_xy
+        self.sample_std_yaw = p.max_sample_std_yaw
+        self.P = np.diag([p.max_sample_std_xy**2] * 2 + [p.max_sample_std_yaw**2])
+        self._last_update_s = None
 
     # -------------------------------------------------------------- update
     def _points(self, observation: Observation) -> tuple[F64, F64, F64]:
@@ -619,7 +641,10 @@ class ScanMatcher:
 
         pred_a = (self._map_to_odom * odom_pose).as_array()
         seeds = self._seeds(pred_a)
-        if self._search_pending and p.correlative_search:
+        reloc, self._reloc = self._reloc, None
+        if reloc is not None:
+            seeds = np.vstack([seeds, self._relocalization_seeds(reloc, pred_a, pts)])
+        elif self._search_pending and p.correlative_search:
             seeds = np.vstack([seeds, self._search(pred_a, pts)])
         sols, scores = _solve(
             self.field,
@@ -647,6 +672,7 @@ class ScanMatcher:
                 match=_Match(q=q, normals=nrm, sdf=sdf_best),
                 cloud=pts_all,
                 dist_moved=dist_moved,
+                gain=1.0 if reloc is not None else None,
             )
         self.P = 0.5 * (self.P + self.P.T)
         new_pose = SE2(float(new[0]), float(new[1]), wrap_angle(float(new[2])))
@@ -676,6 +702,19 @@ class ScanMatcher:
         wxy = float(np.clip(3.0 * max(sd[0], sd[1]), 0.05, p.search_window_xy_m))
         wyaw = float(np.clip(3.0 * sd[2], math.radians(1.0), p.search_window_yaw_rad))
         f = self.field
+        best, _ = correlative_search(
+            f.sdf, (f.ox, f.oy), f.res, pts, pred, window_xy_m=wxy, window_yaw_rad=wyaw
+        )
+        return best[None, :]
+
+    def _relocalization_seeds(self, reloc: tuple[str, float, float], pred: F64, pts: F64) -> F64:
+        """Seeds ``(K, 3)`` of a relocalization request: the whole map's best candidates
+        (``"global"``) or one correlative search over the request's window (``"local"``)."""
+        kind, wxy, wyaw = reloc
+        f = self.field
+        if kind == "global":
+            poses, _ = global_search(f.sdf, (f.ox, f.oy), f.res, pts)
+            return poses if poses.shape[0] else pred[None, :]
         best, _ = correlative_search(
             f.sdf, (f.ox, f.oy), f.res, pts, pred, window_xy_m=wxy, window_yaw_rad=wyaw
         )
@@ -716,6 +755,7 @@ class ScanMatcher:
         match: _Match,
         cloud: F64,
         dist_moved: float,
+        gain: float | None = None,
     ) -> F64:
         """Low-pass correction of the predicted map pose ``pred`` ``(3,)`` towards the match
         ``best`` ``(3,)`` in the directions ``mode`` constrains; updates ``P``.
@@ -724,10 +764,12 @@ class ScanMatcher:
         the constraint analysis; ``match``: its surface points, normals and signed
         distances at ``best``; ``cloud`` ``(N, 2)``: all scan points (base, m) for the
         optional weak-direction update; ``dist_moved`` (m) since the last update.
+        ``gain``: the low pass's gain for this update (default ``update_gain``; 1 after a
+        relocalization, whose match replaces the pose).
         Returns the corrected pose ``(3,)`` (yaw not wrapped). ``mode`` is not ``NONE``.
         """
         p = self.params
-        u = p.update_gain
+        u = p.update_gain if gain is None else gain
         delta = best - pred
         delta[2] = wrap_angle(float(delta[2]))
         if mode is ConstraintMode.TWO_D:

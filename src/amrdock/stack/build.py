@@ -21,9 +21,10 @@ from amrdock.stack.config import LocalizerKind, StackConfig
 from amrdock.stack.node import Node
 from amrdock.stack.nodes.docking import DockingNode
 from amrdock.stack.nodes.ekf import EkfNode
-from amrdock.stack.nodes.localizer import DEFAULT_POSE_TOPIC, LocalizerNode
+from amrdock.stack.nodes.health import STATE_TOPIC, LocalizationMonitorNode
+from amrdock.stack.nodes.localizer import DEFAULT_POSE_TOPIC, LocalizerInput, LocalizerNode
 from amrdock.stack.nodes.merger import ScanMergerNode
-from amrdock.stack.nodes.mux import CmdVelMux
+from amrdock.stack.nodes.mux import CmdVelMux, MuxSource
 from amrdock.stack.nodes.navigation import NavigationNode
 from amrdock.stack.nodes.perception import DockPerceptionStackNode
 from amrdock.stack.nodes.safety import SafetyNode
@@ -139,6 +140,12 @@ class Stack:
         return node
 
     @property
+    def monitor(self) -> LocalizationMonitorNode | None:
+        node = self.nodes.get("localization_monitor")
+        assert node is None or isinstance(node, LocalizationMonitorNode)
+        return node
+
+    @property
     def mux(self) -> CmdVelMux:
         node = self.nodes["cmd_vel_mux"]
         assert isinstance(node, CmdVelMux)
@@ -199,6 +206,21 @@ def build_stack(
     loc_params: object = config.amcl if sp.localizer is LocalizerKind.AMCL else config.neo_localization2_node
     localizer = default_registry().create(sp.localizer.value, grid, loc_params, rng)
     nodes: list[Node] = [ekf, merger, LocalizerNode(localizer, tf, lp)]
+    hm = config.localization_monitor
+    if hm.enabled:
+        nodes.append(
+            LocalizationMonitorNode(
+                grid,
+                tf,
+                hm,
+                pose_topic=lp.pose_topic or DEFAULT_POSE_TOPIC,
+                observation_topic="/scan" if lp.input is LocalizerInput.SCAN else "/cloud",
+                range_min_m=lp.range_min_m or 0.0,
+                range_max_m=lp.range_max_m if lp.range_max_m is not None else float("inf"),
+                base_frame=lp.base_frame,
+                odom_frame=lp.odom_frame,
+            )
+        )
     if sp.perception:
         if docks is None:
             raise ConfigError(config.source, "stack.ros__parameters.perception", "needs a dock database")
@@ -216,6 +238,7 @@ def build_stack(
                 global_costmap=config.global_costmap,
                 local_costmap=config.local_costmap,
                 timer=timer,
+                pause_topic=STATE_TOPIC if hm.enabled and hm.stop else None,
             )
         )
     if sp.docking and sp.navigation and sp.perception and docks is not None:
@@ -225,7 +248,12 @@ def build_stack(
     if sp.safety:
         fp = tuple((float(x), float(y)) for x, y in footprint)
         nodes.append(SafetyNode(tf, replace(config.safety, footprint=fp)))
-    nodes.append(CmdVelMux(config.cmd_vel_mux))
+    mux = config.cmd_vel_mux
+    if hm.enabled and hm.stop and all(s.topic != hm.cmd_vel_topic for s in mux.sources):
+        # the monitor's stop: above docking and navigation (and below the protective fields)
+        source = MuxSource(name="localization", topic=hm.cmd_vel_topic, priority=hm.cmd_vel_priority, timeout_s=0.25)
+        mux = replace(mux, sources=(*mux.sources, source))
+    nodes.append(CmdVelMux(mux))
     by_name: dict[str, Node] = {}
     for n in nodes:
         if n.spec.name in by_name:

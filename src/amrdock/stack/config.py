@@ -20,6 +20,7 @@ an error naming the file, the dotted key and the rule:
 ``local_costmap``         :class:`~amrdock.navigation.CostmapParams` (rolling, ``odom``)
 ``safety``                :class:`~amrdock.control.ProtectiveFieldParams` (footprint: the robot's)
 ``docking_server``        :class:`~amrdock.stack.nodes.docking.DockingServerParams`: controller, behaviour
+``localization_monitor``  :class:`~amrdock.localization.health.LocalizationMonitorParams`: health, stop, relocalize
 ========================= ======================================================
 
 A present section starts from the stack's default of that section (e.g. the
@@ -41,6 +42,7 @@ from amrdock.config import read_builtin_or_file, ros_params_from_mapping, rule
 from amrdock.control import ProtectiveFieldParams
 from amrdock.errors import ConfigError
 from amrdock.localization import AmclParams, EkfParams, NeoLocalizationParams
+from amrdock.localization.health import LocalizationMonitorParams
 from amrdock.navigation import CostmapParams, PlannerParams, local_costmap_params
 from amrdock.perception.pipeline import PipelineParams
 from amrdock.scan.merge import MergerParams
@@ -94,6 +96,7 @@ STACK_SCHEMA: dict[str, type[Any]] = {
     "local_costmap": CostmapParams,
     "safety": ProtectiveFieldParams,
     "docking_server": DockingServerParams,
+    "localization_monitor": LocalizationMonitorParams,
 }
 
 
@@ -125,6 +128,7 @@ class StackConfig:
     local_costmap: CostmapParams = field(default_factory=local_costmap_params)
     safety: ProtectiveFieldParams = field(default_factory=ProtectiveFieldParams)
     docking_server: DockingServerParams = field(default_factory=DockingServerParams)
+    localization_monitor: LocalizationMonitorParams = field(default_factory=LocalizationMonitorParams)
     source: str = "<defaults>"  # the file it came from (for messages)
 
     def with_localizer(self, kind: LocalizerKind | str) -> StackConfig:

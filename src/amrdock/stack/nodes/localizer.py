@@ -35,15 +35,31 @@ from amrdock.messages import (
     LaserScan,
     PointCloud2,
     PoseWithCovarianceStamped,
+    String,
     TFMessage,
     Time,
 )
 from amrdock.stack.node import NodeSpec, Outputs, Port
 from amrdock.stack.tf import TfError, TransformLookup
 
-__all__ = ["DEFAULT_POSE_TOPIC", "LocalizerInput", "LocalizerNode", "LocalizerNodeParams"]
+__all__ = [
+    "DEFAULT_POSE_TOPIC",
+    "RELOCALIZE_TOPIC",
+    "LocalizerInput",
+    "LocalizerNode",
+    "LocalizerNodeParams",
+    "relocalize_request",
+]
 
 DEFAULT_POSE_TOPIC = "/localization_pose"  # a localizer's pose when nothing names it (not AMCL's)
+# relocalization requests (std_msgs/String): "global", or "local <window_xy_m> <window_yaw_rad>"
+RELOCALIZE_TOPIC = "/localization_monitor/relocalize"
+NOMOTION_UPDATES = 25  # forced updates of a stopped particle filter after a request (1 s of clouds)
+
+
+def relocalize_request(kind: str, window_xy_m: float = 0.0, window_yaw_rad: float = 0.0) -> String:
+    """The request message: ``kind`` ``"global"`` (whole map) or ``"local"`` (the windows, m/rad)."""
+    return String("global" if kind == "global" else f"local {window_xy_m:.6g} {window_yaw_rad:.6g}")
 
 
 class LocalizerInput(enum.Enum):
@@ -105,7 +121,7 @@ class LocalizerNode:
         self.localizer, self.tf = localizer, tf
         self.params = p = params or LocalizerNodeParams()
         self.pose_topic: str = p.pose_topic or DEFAULT_POSE_TOPIC
-        inputs = [Port("/initialpose", PoseWithCovarianceStamped)]
+        inputs = [Port("/initialpose", PoseWithCovarianceStamped), Port(RELOCALIZE_TOPIC, String)]
         if p.input in (LocalizerInput.SCAN, LocalizerInput.BOTH):
             inputs.append(Port("/scan", LaserScan))
         if p.input in (LocalizerInput.CLOUD, LocalizerInput.BOTH):
@@ -124,6 +140,8 @@ class LocalizerNode:
         self.last: PoseEstimate | None = None
         self.updates = 0
         self.unplaced = 0  # observations dropped because TF could not place them
+        self.relocalizations: list[str] = []  # requests carried out, in order
+        self._nomotion = 0  # forced updates left (particle filters, after a relocalization)
 
     def _frame_in_base(self, frame: str) -> SE2:
         return self.tf.lookup_se2(self.params.base_frame, frame)
@@ -142,8 +160,45 @@ class LocalizerNode:
             max_height_m=math.inf if p.max_height_m is None else p.max_height_m,
         )
 
+    def relocalize(self, request: str) -> None:
+        """Carry out a relocalization request (see :data:`RELOCALIZE_TOPIC`).
+
+        ``global``: the localizer's global initialization (AMCL: particles over the free
+        map; the scan matcher: a whole-map search), else a local one. ``local``: the scan
+        matcher searches the window around its pose; a localizer without ``relocalize``
+        is re-initialized at its pose with the window as standard deviation. A stopped
+        particle filter is then updated without motion for a while (nav2's
+        ``request_nomotion_update``).
+        """
+        words = request.split()
+        loc = self.localizer
+        est = loc.last_estimate
+        if words[:1] == ["global"] and loc.supports_global_initialization:
+            loc.global_initialize()
+            self.relocalizations.append("global")
+        else:
+            try:
+                wxy, wyaw = float(words[1]), float(words[2])
+            except (IndexError, ValueError):
+                wxy, wyaw = 1.0, 0.5
+            if not (math.isfinite(wxy) and math.isfinite(wyaw) and wxy > 0.0 and wyaw > 0.0):
+                return
+            reloc = getattr(loc, "relocalize", None)
+            if callable(reloc):
+                reloc(wxy, wyaw)
+            elif est is not None:
+                loc.set_initial_pose(est.pose, np.diag([(wxy / 2.0) ** 2] * 2 + [(wyaw / 2.0) ** 2]))
+            else:
+                return
+            self.relocalizations.append("local")
+        if callable(getattr(loc, "request_nomotion_update", None)):
+            self._nomotion = NOMOTION_UPDATES
+
     def on_message(self, topic: str, msg: object, now_ns: int) -> Outputs:
         p = self.params
+        if isinstance(msg, String):
+            self.relocalize(msg.data)
+            return []
         if isinstance(msg, PoseWithCovarianceStamped):
             q = msg.pose.pose.orientation
             yaw = yaw_from_quat(np.array([q.x, q.y, q.z, q.w]))
@@ -175,6 +230,9 @@ class LocalizerNode:
     def _update(self, obs: Observation, odom_pose: SE2, stamp_ns: int) -> Outputs:
         p = self.params
         out: Outputs = []
+        if self._nomotion > 0:
+            self._nomotion -= 1
+            self.localizer.request_nomotion_update()  # type: ignore[attr-defined]
         est = self.localizer.update(obs, odom_pose)
         if est is not None:
             self.last = est

@@ -39,6 +39,7 @@ from amrdock.messages import (
     Twist,
     Vector3,
     pose_from_se2,
+    String,
 )
 from amrdock.navigation import (
     INSCRIBED_INFLATED_OBSTACLE,
@@ -256,8 +257,15 @@ class NavigationNode:
         local_costmap: CostmapParams | None = None,
         timer: Callable[[], float] | None = None,
         name: str = "navigation",
+        pause_topic: str | None = None,
     ) -> None:
+        """``pause_topic``: a ``std_msgs/String`` health state (the localization monitor's);
+        while it says ``LOST`` the goal is paused (the robot held, its clocks stopped) and
+        re-planned from the relocalized pose when it says anything else."""
         self.tf = tf
+        self._pause_topic = pause_topic
+        self.paused = False
+        self._replan_on_resume = False
         self.params = navigator or NavigatorParams()
         self.controller = controller or ControllerServerParams()
         self.planner = GridPlanner(planner or PlannerParams())
@@ -276,7 +284,12 @@ class NavigationNode:
         )
         self.spec = NodeSpec(
             name,
-            inputs=(Port("/scan", LaserScan), Port("/odom", Odometry), Port("/speed_limit", SpeedLimit)),
+            inputs=(
+                Port("/scan", LaserScan),
+                Port("/odom", Odometry),
+                Port("/speed_limit", SpeedLimit),
+                *((Port(pause_topic, String),) if pause_topic else ()),
+            ),
             outputs=(Port("/cmd_vel/navigation", Twist), Port("/plan", NavPath)),
             period_ns=round(1e9 / c.controller_frequency),
         )
@@ -309,6 +322,12 @@ class NavigationNode:
 
     # ----------------------------------------------------------------- messages
     def on_message(self, topic: str, msg: object, now_ns: int) -> Outputs:
+        if isinstance(msg, String) and topic == self._pause_topic:
+            lost = msg.data == "LOST"
+            if self.paused and not lost:
+                self._replan_on_resume = True
+            self.paused = lost
+            return self._stop() if lost and self._active is not None else []
         if isinstance(msg, LaserScan):
             self._pending_scans = [*self._pending_scans[-2:], msg]
         elif isinstance(msg, Odometry):
@@ -362,6 +381,11 @@ class NavigationNode:
     def on_tick(self, now_ns: int) -> Outputs:
         if self._active is None and not self._goal_queue:
             return []  # idle: the costmaps are brought up to date (the last scans) with the next goal
+        if self.paused:  # localization lost: hold, and let neither progress nor timeout clocks run
+            if self._active is not None:
+                self._active.progress_ns = now_ns
+                self._active.start_ns += self.spec.period_ns or 0
+            return self._stop()
         try:
             pose = self.tf.lookup_se2("map", "base_footprint", now_ns, tolerance_ns=self._tol_ns)
         except TfError as exc:
@@ -386,6 +410,12 @@ class NavigationNode:
             return out
         if (now_ns - act.start_ns) * 1e-9 > self.params.goal_timeout_s:
             return out + self._end(now_ns, GoalStatus.ABORTED, NavErrorCode.TIMEOUT, "goal timeout")
+        if self._replan_on_resume:  # relocalized: the old plan started from a wrong pose
+            self._replan_on_resume = False
+            if act.phase is NavPhase.FOLLOWING:
+                out += self._plan(now_ns, pose)
+                if self._active is None:
+                    return out
         if changed and act.phase is NavPhase.FOLLOWING:
             if self._path_blocked(pose, act):
                 out += self._plan(now_ns, pose)
