@@ -135,7 +135,9 @@ def run_relocalization_trial(
         assert monitor is not None
         clearance = AgreementField(run.grid)
         publish_initial_pose(bus, stack, start, std_xy_m=0.05, std_yaw_rad=math.radians(2.0))
-        driver = RouteDriver(sim, bus, [tuple(p) for p in pts[1:]], speed_mps=speed_mps, topic="/cmd_vel/teleop")
+        driver = RouteDriver(
+            sim, bus, [tuple(p) for p in pts[1:]], speed_mps=speed_mps, topic="/cmd_vel/teleop"
+        )
         sched.add(driver, period_ns=driver.period_ns)
         samples: list[tuple[float, int, float, float]] = []  # t, state, true error m, deg
 

@@ -738,3 +738,68 @@ register(
         check=_docking_check,
     )
 )
+
+
+# ---- relocalization
+def _reloc_units(config: RunConfig) -> list[tuple[str, str, int]]:
+    from amrdock.eval.bench_relocalization import relocalization_units  # noqa: PLC0415
+
+    return relocalization_units(config.trials)
+
+
+def _reloc_check(config: RunConfig) -> None:
+    from amrdock.stack.config import load_stack_config  # noqa: PLC0415
+
+    load_stack_config(config.params or "amr-v1")
+
+
+def _reloc_trial(config: RunConfig, index: int) -> TrialResult:
+    from amrdock.eval.bench_relocalization import run_relocalization_trial  # noqa: PLC0415
+
+    condition, variant, k = _reloc_units(config)[index]
+    return run_relocalization_trial(
+        _scenario(config.scenario or "warehouse-v1"),
+        condition=condition,
+        variant=variant,
+        seed=config.seed + k,
+        params=config.params,
+    )
+
+
+def _reloc_rows(config: RunConfig, results: Sequence[TrialResult], report_dir: Path | None) -> Rows:
+    from amrdock.eval.bench_relocalization import relocalization_rows  # noqa: PLC0415
+
+    return relocalization_rows(results)
+
+
+def _reloc_summary(rows: Rows) -> dict[str, Any]:
+    from amrdock.eval.bench_relocalization import relocalization_summary  # noqa: PLC0415
+
+    return relocalization_summary(rows)
+
+
+def _reloc_describe(config: RunConfig, index: int, result: TrialResult) -> str:
+    d, r = result["detect_s"], result["recover_s"]
+    return (
+        f"{result['condition']} {result['variant']} seed {result['seed']} ({result['route']}):"
+        f" {'recovered' if result['recovered'] else 'NOT recovered'},"
+        f" detect {'-' if d is None else f'{d:.1f} s'}, recover {'-' if r is None else f'{r:.1f} s'},"
+        f" unnoticed {result['unnoticed_lost_s']:.1f} s, final {100 * result['final_err_m']:.1f} cm"
+    )
+
+
+register(
+    Experiment(
+        name="relocalization",
+        help="injected pose errors and kidnappings: detection, relocalization, unnoticed lost time",
+        trial=_reloc_trial,
+        aggregate=_reloc_rows,
+        default_trials=10,
+        default_scenario="warehouse-v1",
+        trial_count=lambda c: len(_reloc_units(c)),
+        describe=_reloc_describe,
+        summarize=_reloc_summary,
+        flags=frozenset({"--params"}),
+        check=_reloc_check,
+    )
+)

@@ -159,9 +159,7 @@ def _delta(a: SE2, b: SE2) -> F64:
 
 
 def innovation_nis(
-    prev_pose: SE2,
-    prev_cov: F64,
-    prev_odom: SE2,
+    prev: tuple[SE2, F64, SE2],
     pose: SE2,
     cov: F64,
     odom: SE2,
@@ -169,7 +167,9 @@ def innovation_nis(
 ) -> float:
     """NIS of the estimate ``pose`` (``map``) against ``prev_pose`` moved by the odometry increment
     ``prev_odom^-1 odom`` (both ``base_footprint`` in ``odom``); covariances ``(3, 3)`` over
-    ``(x_m, y_m, yaw_rad)`` (see the module docstring for ``S``)."""
+    ``(x_m, y_m, yaw_rad)`` (see the module docstring for ``S``); ``prev`` is
+    ``(prev_pose, prev_cov, prev_odom)``."""
+    prev_pose, prev_cov, prev_odom = prev
     inc = prev_odom.inverse() * odom
     pred = prev_pose * inc
     d = _delta(pred, pose)

@@ -251,7 +251,9 @@ def build_stack(
     mux = config.cmd_vel_mux
     if hm.enabled and hm.stop and all(s.topic != hm.cmd_vel_topic for s in mux.sources):
         # the monitor's stop: above docking and navigation (and below the protective fields)
-        source = MuxSource(name="localization", topic=hm.cmd_vel_topic, priority=hm.cmd_vel_priority, timeout_s=0.25)
+        source = MuxSource(
+            name="localization", topic=hm.cmd_vel_topic, priority=hm.cmd_vel_priority, timeout_s=0.25
+        )
         mux = replace(mux, sources=(*mux.sources, source))
     nodes.append(CmdVelMux(mux))
     by_name: dict[str, Node] = {}

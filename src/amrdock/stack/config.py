@@ -20,7 +20,7 @@ an error naming the file, the dotted key and the rule:
 ``local_costmap``         :class:`~amrdock.navigation.CostmapParams` (rolling, ``odom``)
 ``safety``                :class:`~amrdock.control.ProtectiveFieldParams` (footprint: the robot's)
 ``docking_server``        :class:`~amrdock.stack.nodes.docking.DockingServerParams`: controller, behaviour
-``localization_monitor``  :class:`~amrdock.localization.health.LocalizationMonitorParams`: health, stop, relocalize
+``localization_monitor``  :class:`~amrdock.localization.health.LocalizationMonitorParams`: health
 ========================= ======================================================
 
 A present section starts from the stack's default of that section (e.g. the

@@ -181,7 +181,7 @@ class LocalizationMonitorNode:
         fraction = self.field.fraction(pts, pose, p.inlier_distance_m) if pts is not None else math.nan
         nis = math.nan
         if self._prev is not None and odom is not None:
-            nis = innovation_nis(*self._prev, pose, cov, odom, p)
+            nis = innovation_nis(self._prev, pose, cov, odom, p)
         evals = np.linalg.eigvalsh(0.5 * (cov[:2, :2] + cov[:2, :2].T))
         std_xy = math.sqrt(max(float(evals[-1]), 0.0))
         ev = instant_level(fraction, nis, std_xy, 0 if pts is None else int(pts.shape[0]), p)
@@ -190,6 +190,8 @@ class LocalizationMonitorNode:
         if odom is not None:
             self._prev = (pose, cov, odom)
             self._last_odom = odom
+        if self.monitor.state is HealthLevel.LOST and p.stop:  # stop at once, not at the next tick
+            return [(p.cmd_vel_topic, Twist()), *self._publish(now_ns)]
         return self._publish(now_ns)
 
     # ----------------------------------------------------------------- ticks

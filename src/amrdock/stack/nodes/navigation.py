@@ -35,11 +35,11 @@ from amrdock.messages import (
     Odometry,
     PoseStamped,
     SpeedLimit,
+    String,
     Time,
     Twist,
     Vector3,
     pose_from_se2,
-    String,
 )
 from amrdock.navigation import (
     INSCRIBED_INFLATED_OBSTACLE,
