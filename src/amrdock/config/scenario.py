@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from amrdock.config._validate import builtin_ids, from_mapping, read_builtin_or_file, rule
+from amrdock.config.faults import FaultEntry
 from amrdock.description.robot import load_robot
 from amrdock.errors import ConfigError, ScenarioError
 from amrdock.geometry.se2 import SE2
@@ -246,6 +247,7 @@ class Scenario:
     starts: dict[str, tuple[float, float, float]]
     routes: dict[str, tuple[tuple[float, float], ...]] = field(default_factory=dict)
     noise: Noise = field(default_factory=Noise)
+    faults: tuple[FaultEntry, ...] = ()  # injected by the simulator (amrdock.config.faults)
 
     def __post_init__(self) -> None:
         if not ID_PATTERN.match(self.id):

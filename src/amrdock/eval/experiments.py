@@ -738,3 +738,59 @@ register(
         check=_docking_check,
     )
 )
+
+
+# ---- faults (issue #12: the fault matrix)
+def _faults_trial(config: RunConfig, index: int) -> TrialResult:
+    from amrdock.config.scenario import load_scenario  # noqa: PLC0415
+    from amrdock.eval.bench_faults import fault_units, run_fault_trial  # noqa: PLC0415
+
+    fault, k = fault_units(config.trials)[index]
+    return run_fault_trial(
+        load_scenario(config.scenario or "benchmark_room-v1"), fault, seed=config.seed + k, params=config.params
+    )
+
+
+def _faults_rows(config: RunConfig, results: Sequence[TrialResult], report_dir: Path | None) -> Rows:
+    from amrdock.eval.bench_faults import fault_rows  # noqa: PLC0415
+
+    return fault_rows(results)
+
+
+def _faults_summary(rows: Rows) -> dict[str, Any]:
+    from amrdock.eval.bench_faults import fault_summary  # noqa: PLC0415
+
+    return fault_summary(rows)
+
+
+def _faults_describe(config: RunConfig, index: int, result: TrialResult) -> str:
+    from amrdock.eval.bench_faults import fault_units  # noqa: PLC0415
+
+    fault, k = fault_units(config.trials)[index]
+    verdict = "safe" if result["safe"] else "UNSAFE"
+    code = "correct" if result["correct_code"] else "WRONG CODE"
+    crash = f", CRASH {result['crash']}" if result["crash"] else ""
+    return f"{fault} #{k + 1}: {result['outcome']} ({verdict}, {code}){crash} {result['error_msg']}"
+
+
+def _faults_count(config: RunConfig) -> int:
+    from amrdock.eval.bench_faults import fault_units  # noqa: PLC0415
+
+    return len(fault_units(config.trials))
+
+
+register(
+    Experiment(
+        name="faults",
+        help="the fault matrix: every injected fault during DockRobot, safety, result codes, recovery",
+        trial=_faults_trial,
+        aggregate=_faults_rows,
+        default_trials=10,
+        default_scenario="benchmark_room-v1",
+        trial_count=_faults_count,
+        describe=_faults_describe,
+        summarize=_faults_summary,
+        flags=frozenset({"--params"}),
+        check=_docking_check,
+    )
+)

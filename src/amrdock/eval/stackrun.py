@@ -87,6 +87,7 @@ def start_stack_run(
     grid: OccupancyGrid | None = None,
     rngs: Mapping[str, np.random.Generator] | None = None,
     timer: Callable[[], float] | None = None,
+    sim_scenario: Scenario | None = None,
 ) -> StackRun:
     """Build the simulation and host one stack per config.
 
@@ -95,9 +96,11 @@ def start_stack_run(
     map (default: the scenario's lidar-plane map at 5 cm, what ``amrdock map
     export`` writes; latched on ``/map``). ``rngs``: each stack's
     randomness (default: children of ``seed``). ``timer``: a wall clock for the
-    stacks' planner timings (benchmarks).
+    stacks' planner timings (benchmarks). ``sim_scenario``: the world the simulator builds
+    when it is not the one the stack is told about (injected faults,
+    :func:`amrdock.sim.faults.faulted_world`); the dock database is always ``scenario``'s.
     """
-    session = make_session(scenario, seed=seed, options=options)
+    session = make_session(sim_scenario or scenario, seed=seed, options=options)
     robot = session.sim.robot
     grid = grid if grid is not None else world_map(session.sim.world, scenario.world.size)
     session.bus.advertise("/map", OccupancyGridMsg, latched=True)  # map_server's latched map

@@ -196,9 +196,9 @@ class DockingNode:
         if self._pending_dock is not None:
             handle, self._pending_dock = self._pending_dock, None
             handle.status = GoalStatus.EXECUTING
-            done = self.behavior.start(handle.goal, now_s)
-            if done is not None:
-                self.dock_server.finish(handle, done.status, done.result, now_ns)
+            # a preempted goal's end was reported to its own handle by send_goal; it must not end
+            # the new goal (``done`` belongs to the old one)
+            self.behavior.start(handle.goal, now_s)
         if self._pending_undock is not None:
             uh, self._pending_undock = self._pending_undock, None
             uh.status = GoalStatus.EXECUTING
