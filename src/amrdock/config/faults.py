@@ -88,7 +88,11 @@ FAULT_PARAMS: MappingProxyType[FaultKind, dict[str, tuple[float, float, float]]]
             "length_m": (1.2, 0.1, 10.0),
             "width_m": (0.8, 0.1, 10.0),
         },
-        FaultKind.KIDNAP: {"dx_m": (0.5, -20.0, 20.0), "dy_m": (0.3, -20.0, 20.0), "dyaw_deg": (20.0, -180.0, 180.0)},
+        FaultKind.KIDNAP: {
+            "dx_m": (0.5, -20.0, 20.0),
+            "dy_m": (0.3, -20.0, 20.0),
+            "dyaw_deg": (20.0, -180.0, 180.0),
+        },
         FaultKind.WHEEL_SLIP: {"dx_m": (0.15, -2.0, 2.0), "dyaw_deg": (5.0, -90.0, 90.0)},
         FaultKind.CMD_LATENCY: {"latency_s": (0.15, 0.0, 2.0)},
         FaultKind.CANCEL: {},
@@ -96,7 +100,9 @@ FAULT_PARAMS: MappingProxyType[FaultKind, dict[str, tuple[float, float, float]]]
     }
 )
 
-WORLD_FAULTS = frozenset({FaultKind.DOCK_MOVED, FaultKind.WRONG_MARKER, FaultKind.SECOND_DOCK, FaultKind.PALLET})
+WORLD_FAULTS = frozenset(
+    {FaultKind.DOCK_MOVED, FaultKind.WRONG_MARKER, FaultKind.SECOND_DOCK, FaultKind.PALLET}
+)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -115,10 +121,10 @@ class FaultEntry:
         for key, value in self.params.items():
             if key not in table:
                 known = ", ".join(table) or "none"
-                raise ValueError(f"params.{key}: not a parameter of {self.name.value} (known: {known})")
+                raise ValueError(f"params: {key} is not a parameter of {self.name.value} (known: {known})")
             _, lo, hi = table[key]
             if not (math.isfinite(value) and lo <= value <= hi):
-                raise ValueError(f"params.{key}: must be within [{lo:g}, {hi:g}] (got {value})")
+                raise ValueError(f"params: {key} must be within [{lo:g}, {hi:g}] (got {value})")
         if self.name in WORLD_FAULTS and (
             self.phase is not None or self.distance_m is not None or self.duration_s is not None or self.at_s
         ):

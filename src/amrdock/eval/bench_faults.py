@@ -41,13 +41,14 @@ from amrdock.control import Twist2D, protective_zones
 from amrdock.control.safety import points_in_convex_polygon
 from amrdock.docking import DockRobotGoal
 from amrdock.eval.probes import TruthTrack
-from amrdock.eval.stackrun import publish_initial_pose, start_stack_run
+from amrdock.eval.stackrun import StackRun, publish_initial_pose, start_stack_run
 from amrdock.eval.stats import distribution
 from amrdock.geometry.se2 import SE2
 from amrdock.messages import DiagnosticArray
 from amrdock.sim.faults import faulted_world, install_faults
 from amrdock.sim.simulator import SimOptions
 from amrdock.stack.action import GoalStatus
+from amrdock.stack.build import Stack
 from amrdock.stack.config import StackConfig, load_stack_config
 from amrdock.stack.tf import TfError
 
@@ -75,9 +76,21 @@ class FaultCase:
     docks: bool = True
 
 
-def _f(kind: FaultKind, **kw: Any) -> FaultEntry:
-    params = kw.pop("params", {})
-    return FaultEntry(name=kind, params={k: float(v) for k, v in params.items()}, **kw)
+def _f(
+    kind: FaultKind,
+    *,
+    phase: FaultPhase | None = None,
+    at_s: float = 0.0,
+    duration_s: float | None = None,
+    params: Mapping[str, float] | None = None,
+) -> FaultEntry:
+    return FaultEntry(
+        name=kind,
+        phase=phase,
+        at_s=at_s,
+        duration_s=duration_s,
+        params={k: float(v) for k, v in (params or {}).items()},
+    )
 
 
 _CTRL = FaultPhase.CONTROLLING
@@ -106,12 +119,20 @@ FAULTS: Mapping[str, FaultCase] = {
     ),
     "wrong_marker_in_view": FaultCase((_f(FaultKind.WRONG_MARKER),), _OK),
     "two_docks_in_view": FaultCase((_f(FaultKind.SECOND_DOCK),), _OK),
-    "dock_moved_5cm_3deg": FaultCase((_f(FaultKind.DOCK_MOVED, params={"dx_m": 0.05, "dyaw_deg": 3.0}),), _OK),
+    "dock_moved_5cm_3deg": FaultCase(
+        (_f(FaultKind.DOCK_MOVED, params={"dx_m": 0.05, "dyaw_deg": 3.0}),), _OK
+    ),
     "mannequin_in_path": FaultCase(
         (_f(FaultKind.MANNEQUIN, phase=_CTRL, at_s=0.5, duration_s=3.0, params={"ahead_m": 0.3}),), _OK
     ),
     "kidnap_in_open": FaultCase(
-        (_f(FaultKind.KIDNAP, phase=FaultPhase.INITIAL_PERCEPTION, params={"dx_m": 0.0, "dy_m": 0.3, "dyaw_deg": 8}),),
+        (
+            _f(
+                FaultKind.KIDNAP,
+                phase=FaultPhase.INITIAL_PERCEPTION,
+                params={"dx_m": 0.0, "dy_m": 0.3, "dyaw_deg": 8},
+            ),
+        ),
         _OK,
     ),
     "wheel_slip_spike": FaultCase((_f(FaultKind.WHEEL_SLIP, phase=_CTRL, at_s=0.5, duration_s=0.5),), _OK),
@@ -121,8 +142,12 @@ FAULTS: Mapping[str, FaultCase] = {
     "cancel_initial_perception": FaultCase(
         (_f(FaultKind.CANCEL, phase=FaultPhase.INITIAL_PERCEPTION),), frozenset({CANCELED}), docks=False
     ),
-    "cancel_controlling": FaultCase((_f(FaultKind.CANCEL, phase=_CTRL, at_s=0.5),), frozenset({CANCELED}), docks=False),
-    "preempt_initial_perception": FaultCase((_f(FaultKind.PREEMPT, phase=FaultPhase.INITIAL_PERCEPTION),), _OK),
+    "cancel_controlling": FaultCase(
+        (_f(FaultKind.CANCEL, phase=_CTRL, at_s=0.5),), frozenset({CANCELED}), docks=False
+    ),
+    "preempt_initial_perception": FaultCase(
+        (_f(FaultKind.PREEMPT, phase=FaultPhase.INITIAL_PERCEPTION),), _OK
+    ),
     "preempt_controlling": FaultCase((_f(FaultKind.PREEMPT, phase=_CTRL, at_s=0.5),), _OK),
 }
 
@@ -147,7 +172,7 @@ class _FieldProbe:
     """Ground truth: the longest time (s) the robot moved faster than 5 cm/s with a person inside
     the stop zone at its true twist (mannequin outlines, 16 points each)."""
 
-    def __init__(self, run: Any, truth: TruthTrack, cfg: StackConfig) -> None:
+    def __init__(self, run: StackRun, truth: TruthTrack, cfg: StackConfig) -> None:
         self.name = "field_probe"
         self.sim, self.truth, self.params = run.session.sim, truth, cfg.safety
         self._radius = np.array([m.radius_m for m in self.sim.scenario.world.mannequins])
@@ -191,13 +216,15 @@ def run_fault_trial(
     try:
         out.update(_trial(scenario, case, seed=seed, params=params, settle_s=settle_s, timeout_s=timeout_s))
         out["crash"] = None
-    except Exception as exc:  # noqa: BLE001 (the benchmark counts what escaped)
+    except Exception as exc:
         out.update(
             status="EXCEPTION", error_code=-1, error_msg="", success=False, collisions=0, field_motion_s=0.0
         )
         out["crash"] = "".join(traceback.format_exception_only(exc)).strip() + " @ " + _where(exc)
     out["safe"] = out["crash"] is None and out["collisions"] == 0 and out["field_motion_s"] <= 0.5
-    outcome: str | int = SUCCESS if out["success"] else CANCELED if out["status"] == "CANCELED" else out["error_code"]
+    outcome: str | int = (
+        SUCCESS if out["success"] else CANCELED if out["status"] == "CANCELED" else out["error_code"]
+    )
     ok = outcome in case.expect and out["crash"] is None
     if out["status"] == "ABORTED" and not out["error_msg"]:
         ok = False
@@ -277,7 +304,9 @@ def _trial(
         for h in handles:
             if h.ended_ns is not None:
                 events.append(h.ended_ns)
-        fired = [s.fired_ns for s in inj.states if s.fired_ns is not None and s.entry.name.value not in _WORLD]
+        fired = [
+            s.fired_ns for s in inj.states if s.fired_ns is not None and s.entry.name.value not in _WORLD
+        ]
         detect = None
         if fired:
             later = sorted(e for e in events if e >= fired[0])
@@ -287,7 +316,8 @@ def _trial(
         e = contact.inverse() * pose if pose is not None else SE2(math.nan, math.nan, math.nan)
         tol = cfg.docking_server.behavior
         within = (
-            math.hypot(e.x, e.y) <= tol.docked_linear_tolerance_m and abs(e.yaw) <= tol.docked_angular_tolerance_rad
+            math.hypot(e.x, e.y) <= tol.docked_linear_tolerance_m
+            and abs(e.yaw) <= tol.docked_angular_tolerance_rad
         )
         res = final.result
         battery = stack.docking.charge
@@ -327,7 +357,7 @@ def _trial(
         run.close()
 
 
-def _loc_err(stack: Any, truth: SE2 | None, now_ns: int) -> float | None:
+def _loc_err(stack: Stack, truth: SE2 | None, now_ns: int) -> float | None:
     """The localizer's ``base_footprint`` in ``map`` (TF) vs the truth at the end (m)."""
     if truth is None:
         return None
@@ -340,7 +370,9 @@ def _loc_err(stack: Any, truth: SE2 | None, now_ns: int) -> float | None:
 
 # the docking behaviour's own reactions: a search for a lost dock, a retry
 _REACTIONS = {("CONTROLLING", "READ_POSE"), ("RETRY", "WAIT_REACH_POSE")}
-_WORLD = {k.value for k in (FaultKind.DOCK_MOVED, FaultKind.WRONG_MARKER, FaultKind.SECOND_DOCK, FaultKind.PALLET)}
+_WORLD = {
+    k.value for k in (FaultKind.DOCK_MOVED, FaultKind.WRONG_MARKER, FaultKind.SECOND_DOCK, FaultKind.PALLET)
+}
 
 
 def _rate(rs: Sequence[Mapping[str, Any]], key: str) -> float | None:
@@ -369,7 +401,9 @@ def fault_rows(results: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
                 "crashes": sum(1 for r in rs if r["crash"] is not None),
                 "detect_s": distribution([float(r["detect_s"]) for r in rs if r.get("detect_s") is not None]),
                 "fired_rate": _rate(rs, "fired"),
-                "loc_err_m": distribution([float(r["loc_err_m"]) for r in rs if r.get("loc_err_m") is not None]),
+                "loc_err_m": distribution(
+                    [float(r["loc_err_m"]) for r in rs if r.get("loc_err_m") is not None]
+                ),
                 "outcomes": outcomes,
                 "expected": sorted(str(x) for x in FAULTS[fault].expect) if fault in FAULTS else [],
             }
@@ -395,4 +429,3 @@ def fault_summary(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
         "crashes": int(sum(int(r["crashes"]) for r in rows)),
         "detect_s_p95_max": max(p95) if p95 else None,
     }
-

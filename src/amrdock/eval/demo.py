@@ -34,6 +34,7 @@ from amrdock.messages import Image, LaserScan, NavPath
 from amrdock.perception.draw import draw_detections
 from amrdock.runtime.recorder import DEFAULT_EPOCH_NS, Recorder
 from amrdock.runtime.scheduler import Scheduler
+from amrdock.sim.faults import faulted_world, install_faults
 from amrdock.sim.simulator import SimOptions
 from amrdock.stack.action import GoalStatus
 from amrdock.stack.build import Stack
@@ -206,9 +207,14 @@ def run_demo(
     config = config or load_stack_config("amr-v1")
     out_dir.mkdir(parents=True, exist_ok=True)  # fail before the run, not after it
     run = start_stack_run(
-        scenario, config, seed=seed, options=SimOptions(camera=camera, start_pose=start_pose)
+        scenario,
+        config,
+        seed=seed,
+        options=SimOptions(camera=camera, start_pose=start_pose),
+        sim_scenario=faulted_world(scenario, scenario.faults),  # the scenario's faults: block
     )
     session, stack = run.session, run.stack
+    injector = install_faults(session, scenario.faults, seed=seed) if scenario.faults else None
     bus, sched, robot = session.bus, session.scheduler, session.sim.robot
     truth = TruthTrack(bus, keep_s=2.0)
     probe = PoseProbe(bus, stack, truth, period_ns=100_000_000, phase_ns=20_000_000)
@@ -245,6 +251,8 @@ def run_demo(
             publish_initial_pose(bus, stack, start_pose * err, std_xy_m=0.1, std_yaw_rad=math.radians(3.0))
             sched.run_for(1.0)  # the localizer settles on the given pose
             t_goal = sched.now_ns
+            if injector is not None:
+                injector.start(t_goal)  # the faults' at_s count from the navigation goal
             handle = stack.navigation.send_goal(NavigateToPoseGoal(goal), t_goal)
             while not handle.done and (sched.now_ns - t_goal) * 1e-9 < timeout_s:
                 sched.run_for(0.2)

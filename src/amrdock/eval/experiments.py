@@ -747,7 +747,10 @@ def _faults_trial(config: RunConfig, index: int) -> TrialResult:
 
     fault, k = fault_units(config.trials)[index]
     return run_fault_trial(
-        load_scenario(config.scenario or "benchmark_room-v1"), fault, seed=config.seed + k, params=config.params
+        load_scenario(config.scenario or "benchmark_room-v1"),
+        fault,
+        seed=config.seed + k,
+        params=config.params,
     )
 
 

@@ -38,8 +38,17 @@ from amrdock.config.faults import WORLD_FAULTS, FaultEntry, FaultKind
 from amrdock.config.scenario import Box, Dock, Mannequin, MarkerSpec, ObstacleKind, Scenario, World
 from amrdock.geometry.se2 import SE2
 from amrdock.geometry.se3 import SE3
-from amrdock.messages import Image, LaserScan, Odometry, Pose, PoseWithCovariance, Twist, TwistWithCovariance, Vector3
-from amrdock.messages import pose_from_se2
+from amrdock.messages import (
+    Image,
+    LaserScan,
+    Odometry,
+    Pose,
+    PoseWithCovariance,
+    Twist,
+    TwistWithCovariance,
+    Vector3,
+    pose_from_se2,
+)
 from amrdock.runtime.bus import Bus
 from amrdock.sim.session import SimSession
 
@@ -164,12 +173,14 @@ class _Interceptor:
         if out is not None:
             self._bus.publish(name, out, publisher=publisher)
 
-    def __getattr__(self, name: str) -> Any:
+    def __getattr__(self, name: str) -> Any:  # noqa: ANN401 (the bus's own attributes)
         return getattr(self._bus, name)
 
 
-def _intercept(sensor: Any, transform: Transform) -> None:
-    sensor.bus = cast(Bus, _Interceptor(sensor.bus, transform))
+def _intercept(sensor: object, transform: Transform) -> None:
+    """Route ``sensor.bus.publish`` through ``transform``."""
+    bus = cast(Bus, getattr(sensor, "bus"))  # noqa: B009
+    setattr(sensor, "bus", cast(Bus, _Interceptor(bus, transform)))  # noqa: B010
 
 
 # ---------------------------------------------------------------------------------- sensors
@@ -204,7 +215,7 @@ class LidarFaults:
                     return self._last.get(topic)  # frozen: the same old message again
                 if kind is FaultKind.SCAN_NAN and out is not None:
                     r = out.ranges.copy()
-                    hit = self.rng.random(r.shape[0]) < s.entry.param("fraction")
+                    hit = np.asarray(self.rng.random(len(r))) < s.entry.param("fraction")
                     bad = np.array([np.nan, np.inf, -np.inf], dtype=np.float32)
                     r[hit] = bad[self.rng.integers(0, 3, int(hit.sum()))]
                     out = replace(out, ranges=r)
@@ -255,7 +266,10 @@ class CameraFaults:
         if kind is FaultKind.CAMERA_BLACKOUT:
             return np.full_like(img, int(entry.param("level")))
         if kind is FaultKind.CAMERA_OVEREXPOSURE:
-            return np.clip(img.astype(np.float32) * entry.param("gain"), 0, 255).astype(np.uint8)
+            bright: NDArray[np.uint8] = np.clip(img.astype(np.float32) * entry.param("gain"), 0, 255).astype(
+                np.uint8
+            )
+            return bright
         if kind is FaultKind.CAMERA_BLUR:
             return motion_blur(img, int(entry.param("length_px")))
         return self.occlude(img, entry.param("fraction"))
@@ -310,7 +324,9 @@ class ObstacleFaults:
         self.sim = session.sim
         names = [m.name for m in session.sim.scenario.world.mannequins]
         self._mocap = (
-            session.sim.world.mannequin_mocap[names.index(FAULT_MANNEQUIN)] if FAULT_MANNEQUIN in names else None
+            session.sim.world.mannequin_mocap[names.index(FAULT_MANNEQUIN)]
+            if FAULT_MANNEQUIN in names
+            else None
         )
         if self._mocap is not None:
             self._place(*_HIDDEN_XYZ)
@@ -385,9 +401,11 @@ class MotionFaults:
         sim = self.session.sim
         e = state.entry
         if e.name is FaultKind.KIDNAP:
-            sim.set_pose(sim.true_pose() * SE2(e.param("dx_m"), e.param("dy_m"), math.radians(e.param("dyaw_deg"))))
+            sim.set_pose(
+                sim.true_pose() * SE2(e.param("dx_m"), e.param("dy_m"), math.radians(e.param("dyaw_deg")))
+            )
             # the wheels did not turn: the odometry integrates from the new pose on
-            self.session.odom._last_true = sim.true_pose()  # noqa: SLF001 (same package: the sim's own odometry)
+            self.session.odom._last_true = sim.true_pose()
 
     def _slip(self, now_ns: int) -> tuple[SE2, tuple[float, float, float]]:
         """The odometry's offset (odom frame, left-multiplied) and extra body twist now."""
@@ -403,14 +421,22 @@ class MotionFaults:
             e = SE2(f * s.entry.param("dx_m"), 0.0, f * math.radians(s.entry.param("dyaw_deg")))
             offset = offset * at * e * at.inverse()
             if f < 1.0:
-                extra = (extra[0] + s.entry.param("dx_m") / dur, extra[1], extra[2] + math.radians(s.entry.param("dyaw_deg")) / dur)
+                extra = (
+                    extra[0] + s.entry.param("dx_m") / dur,
+                    extra[1],
+                    extra[2] + math.radians(s.entry.param("dyaw_deg")) / dur,
+                )
         return offset, extra
 
     def _odom(self, topic: str, msg: object, now_ns: int) -> object | None:
         if not isinstance(msg, Odometry):
             return msg
         for s in self.states:
-            if s.entry.name is FaultKind.WHEEL_SLIP and s.fired_ns is not None and id(s) not in self._slip_origin:
+            if (
+                s.entry.name is FaultKind.WHEEL_SLIP
+                and s.fired_ns is not None
+                and id(s) not in self._slip_origin
+            ):
                 p = msg.pose.pose
                 self._slip_origin[id(s)] = SE2(p.position.x, p.position.y, _yaw(p))
         offset, extra = self._slip(now_ns)
@@ -507,11 +533,14 @@ class FaultInjector:
                 if self._due(s, now_ns):
                     s.fired_ns = now_ns
                     self._fire(s)
-            elif s.ended_ns is None and s.entry.duration_s is not None:
-                if now_ns - s.fired_ns >= round(s.entry.duration_s * 1e9):
-                    s.ended_ns = now_ns
-                    if s.entry.name is FaultKind.MANNEQUIN:
-                        self.obstacles.end(s)
+            elif (
+                s.ended_ns is None
+                and s.entry.duration_s is not None
+                and now_ns - s.fired_ns >= round(s.entry.duration_s * 1e9)
+            ):
+                s.ended_ns = now_ns
+                if s.entry.name is FaultKind.MANNEQUIN:
+                    self.obstacles.end(s)
 
     def _fire(self, s: FaultState) -> None:
         kind = s.entry.name
