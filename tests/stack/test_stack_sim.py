@@ -21,7 +21,7 @@ from amrdock.messages import DiagnosticArray, Twist, Vector3
 from amrdock.runtime.recorder import Recorder, bag_typestore
 from amrdock.sim.simulator import SimOptions
 from amrdock.stack.build import Stack, build_stack
-from amrdock.stack.config import StackConfig
+from amrdock.stack.config import StackConfig, load_stack_config
 
 LOOP_START = SE2(5.0, 4.0, math.atan2(2.6 - 4.0, 7.3 - 5.0))
 
@@ -116,7 +116,9 @@ def test_the_demo_and_the_localization_benchmark_build_the_same_graph(
         return stack
 
     monkeypatch.setattr(stackrun, "build_stack", recording_build)
-    run_demo(warehouse, start="front_near", out_dir=tmp_path, camera=False, timeout_s=0.5)
+    # the localization bench's variants start from the thesis's parameters (no health monitor)
+    thesis = load_stack_config("thesis")
+    run_demo(warehouse, start="front_near", out_dir=tmp_path, camera=False, timeout_s=0.5, config=thesis)
     demo = built[-1]
     run_localization_trial(warehouse, "static", seed=0, variants=("D_scan_matcher",), static_s=0.5)
     bench = built[-1]

@@ -40,3 +40,8 @@ controller_server:
       # error (adding the scan matcher's ~0.5 cm at the staging pose) stays within 1 cm
       xy_goal_tolerance: 0.003
       yaw_goal_tolerance: 0.0017
+# the localization health monitor: stop and relocalize when the scan matcher is lost
+# (on for the robot's stack; the thesis set keeps it off, as the thesis had none)
+localization_monitor:
+  ros__parameters:
+    enabled: true
