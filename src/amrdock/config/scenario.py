@@ -31,6 +31,7 @@ __all__ = [
     "LidarNoise",
     "Mannequin",
     "MarkerSpec",
+    "MountError",
     "Noise",
     "ObstacleKind",
     "OdomNoise",
@@ -198,10 +199,30 @@ class LidarNoise:
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
+class MountError:
+    """The camera's true mount off its nominal (URDF) pose: ``camera_link`` true in nominal.
+
+    ``xyz_m`` (m) and ``rpy_deg`` (deg, fixed-axis roll, pitch, yaw) in the nominal
+    ``camera_link`` frame (x forward, y left, z up). Only the simulator renders from the
+    perturbed pose; the stack keeps the nominal extrinsic (URDF, TF, CameraInfo).
+    """
+
+    xyz_m: tuple[float, float, float] = field(default=(0.0, 0.0, 0.0), metadata=rule(ge=-0.05, le=0.05))
+    rpy_deg: tuple[float, float, float] = field(default=(0.0, 0.0, 0.0), metadata=rule(ge=-5.0, le=5.0))
+
+    @property
+    def true_in_nominal(self) -> SE3:
+        """The true ``camera_link`` in the nominal one."""
+        r, p, y = (math.radians(v) for v in self.rpy_deg)
+        return SE3.from_xyz_rpy(self.xyz_m, (r, p, y))
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
 class CameraNoise:
     pixel_std: float = field(default=2.0, metadata=rule(ge=0.0, le=50.0))
     blur_sigma_px: float = field(default=0.0, metadata=rule(ge=0.0, le=10.0))
     shadows: bool = False
+    mount_error: MountError = field(default_factory=MountError)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -174,6 +174,8 @@ class ApproachAndDock:
         self._pending_cancel_nav: int | None = None
         self.docked_type = ""  # the type of the last successful docking ("" if none)
         self.last_error: DockingError | None = None  # the failure that caused the last retry
+        # times INITIAL_PERCEPTION was entered (monotonic): the host resets the dock filter on each
+        self.perception_entries = 0
         self._accepted_s = 0.0
         self._dock: ResolvedDock | None = None
         self._phase = DockingState.NONE
@@ -434,6 +436,7 @@ class ApproachAndDock:
 
     def _enter_perception(self, now_s: float, out: _Out) -> None:
         self._set(DockingState.INITIAL_PERCEPTION, ThesisState.READ_POSE, now_s)
+        self.perception_entries += 1
         self._visible_since_s = None
         self._search = None
         self._perception(now_s, out)

@@ -11,8 +11,11 @@ close. Every controller runs the same trials (same offsets, same sensor noise).
 Methods: the docking controllers ``thesis_p``, ``graceful``, ``amrdock``.
 Conditions: ``default_noise`` (``benchmark_room-v1``'s V dock and noise) and
 ``thesis_dock`` (``benchmark_room_single-v1``: the thesis's single 0.15 m marker).
-The issue's ``camera_real``, ``mount_error`` and ``mount_error_taught`` need the
-camera errors and teach-in, which are not built yet: they are not rows.
+``mount_error`` (``benchmark_room_mount-v1``: the camera 3 mm / 0.3 deg off its nominal
+mount, the stack keeping the nominal extrinsic) and ``mount_error_taught`` (the same, docking
+to the taught observation of one commissioning run, :func:`amrdock.eval.teach.teach_dock`,
+seed ``COMMISSIONING_SEED``, independent of the trials and done once per process, as an
+integrator commissions a dock once).
 
 Per trial: success (DockRobot succeeded *and* the true error is within the
 docked test's tolerance), the true final error of ``base_footprint`` in the dock
@@ -24,15 +27,21 @@ result code.
 
 from __future__ import annotations
 
+import atexit
+import functools
 import math
+import shutil
+import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from amrdock.config.scenario import Scenario
 from amrdock.control.docking import time_optimal_dock_bound
+from amrdock.docking.teach import TaughtDocks, taught_docks_yaml
 from amrdock.eval.demo import run_docking
 from amrdock.eval.probes import TruthTrack
 from amrdock.eval.stackrun import publish_initial_pose, start_stack_run
@@ -42,13 +51,25 @@ from amrdock.sim.simulator import SimOptions
 from amrdock.stack.config import StackConfig, load_stack_config
 from amrdock.stack.nodes.docking import DockingControllerKind
 
-__all__ = ["CONDITIONS", "METHODS", "docking_rows", "docking_units", "run_docking_trial"]
+__all__ = [
+    "CONDITIONS",
+    "METHODS",
+    "TAUGHT_CONDITIONS",
+    "commissioned_file",
+    "docking_rows",
+    "docking_units",
+    "run_docking_trial",
+]
 
 METHODS = ("thesis_p", "graceful", "amrdock")
 CONDITIONS: Mapping[str, str] = {
     "default_noise": "benchmark_room-v1",
     "thesis_dock": "benchmark_room_single-v1",
+    "mount_error": "benchmark_room_mount-v1",
+    "mount_error_taught": "benchmark_room_mount-v1",
 }
+TAUGHT_CONDITIONS = frozenset({"mount_error_taught"})  # dock to a taught observation
+COMMISSIONING_SEED = 1_000_003  # the teach-in run's seed: not one of the trials'
 
 
 BASELINES = ("thesis_p", "graceful")
@@ -64,11 +85,34 @@ def docking_units(trials: int, baseline_trials: int | None = None) -> list[tuple
     ]
 
 
-def docking_config(method: str, params: str | None) -> StackConfig:
-    """The stack of a method: the parameter file's (default ``amr-v1``) with the docking controller set."""
+def docking_config(method: str, params: str | None, *, taught_file: str = "") -> StackConfig:
+    """The stack of a method: the parameter file's (default ``amr-v1``) with the docking controller
+    set (and, if given, the taught-docks file)."""
     cfg = load_stack_config(params or "amr-v1")
     ds = replace(cfg.docking_server, controller=DockingControllerKind(method))
+    if taught_file:
+        ds = replace(ds, taught_file=taught_file)
     return replace(cfg, docking_server=ds)
+
+
+@functools.cache
+def commissioned_file(scenario_id: str, dock_id: str, params: str | None) -> str:
+    """Teach dock ``dock_id`` of built-in ``scenario_id`` once (per process) and return the path
+    of the taught-docks file (in a temporary folder removed at exit)."""
+    from amrdock.config.scenario import load_scenario  # noqa: PLC0415
+    from amrdock.eval.teach import teach_dock  # noqa: PLC0415
+
+    res = teach_dock(
+        load_scenario(scenario_id),
+        dock_id,
+        config=load_stack_config(params or "amr-v1"),
+        seed=COMMISSIONING_SEED,
+    )
+    folder = tempfile.mkdtemp(prefix="amrdock-taught-")
+    atexit.register(shutil.rmtree, folder, True)
+    path = Path(folder) / f"{scenario_id}.taught.yaml"
+    path.write_text(taught_docks_yaml(TaughtDocks({dock_id: res.taught})))
+    return str(path)
 
 
 def staging_offset(seed: int) -> SE2:
@@ -91,7 +135,8 @@ def run_docking_trial(
     dock_id = scenario.dock().id
     staging = scenario.staging_in_map(dock_id)
     start = staging * staging_offset(seed)
-    cfg = docking_config(method, params)
+    taught = commissioned_file(scenario.id, dock_id, params) if condition in TAUGHT_CONDITIONS else ""
+    cfg = docking_config(method, params, taught_file=taught)
     run = start_stack_run(scenario, cfg, seed=seed, options=SimOptions(camera=True, start_pose=start))
     try:
         bus, sched, stack = run.session.bus, run.session.scheduler, run.stack

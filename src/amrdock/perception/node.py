@@ -112,6 +112,12 @@ class DockPerceptionNode:
         self._given = method is not None  # a caller's method is used as is
         self._camera: PinholeCamera | None = None
 
+    def reset(self) -> None:
+        """Forget the dock: the pose filter's hypotheses and the ROI tracker's last detections
+        (the next image starts from the full frame and a fresh filter)."""
+        if self._method is not None:
+            self._method.reset()
+
     def on_image(self, image: Image, info: CameraInfo, base_in_fixed: SE2) -> NodeOutput:
         """Process one image; ``base_in_fixed`` is ``base_footprint`` in the fixed frame at its stamp."""
         cam = PinholeCamera.from_camera_info(info)

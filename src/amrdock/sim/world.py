@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from amrdock.config.scenario import Box, ObstacleKind, Scenario
-from amrdock.description.robot import RobotDescription
+from amrdock.description.robot import OPTICAL_IN_CAMERA_LINK, RobotDescription
 from amrdock.errors import SimError
 from amrdock.geometry.se3 import SE3, quat_from_matrix
 from amrdock.perception.markers import marker_texture
@@ -151,7 +151,9 @@ def expand_static_boxes(sc: Scenario) -> list[Box]:
     return boxes
 
 
-def _add_robot(spec: mujoco.MjSpec, robot: RobotDescription) -> None:
+def _add_robot(spec: mujoco.MjSpec, robot: RobotDescription, camera_mount_error: SE3 | None = None) -> None:
+    """The robot body, its sensors and drive; ``camera_mount_error``: the camera's true
+    ``camera_link`` in its nominal one (the scenario's ``noise.camera.mount_error``)."""
     base = spec.worldbody.add_body(name="base_footprint")
     base.add_joint(name="base_x", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[1, 0, 0])
     base.add_joint(name="base_y", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 1, 0])
@@ -182,8 +184,12 @@ def _add_robot(spec: mujoco.MjSpec, robot: RobotDescription) -> None:
         )
     cam = robot.camera
     optical = cam.optical_in_base
+    if camera_mount_error is not None:  # rendered from the true mount; the stack keeps the nominal one
+        optical = cam.link_in_base * camera_mount_error * OPTICAL_IN_CAMERA_LINK
     mj_rot = optical.rotation @ MJ_CAMERA_IN_OPTICAL
-    base.add_camera(name=cam.name, pos=list(cam.xyz), quat=mj_quat(mj_rot), fovy=cam.fovy_deg)
+    base.add_camera(
+        name=cam.name, pos=[float(v) for v in optical.translation], quat=mj_quat(mj_rot), fovy=cam.fovy_deg
+    )
     base.add_site(name="imu_link", pos=list(robot.imu.xyz))
     for i, name in enumerate(("base_x", "base_y", "base_yaw")):
         act = spec.add_actuator(name=f"drive_{i}", target=name)
@@ -323,7 +329,7 @@ def build_spec(sc: Scenario, robot: RobotDescription, *, shadows: bool | None = 
             rgba=[0.2, 0.6, 0.3, 1],
             group=GROUP_DYNAMIC,
         )
-    _add_robot(spec, robot)
+    _add_robot(spec, robot, sc.noise.camera.mount_error.true_in_nominal)
     for i in range(len(sc.docks)):
         _add_dock(spec, sc, i)
     return spec

@@ -48,15 +48,24 @@ from amrdock.docking import (
     UndockRobotGoal,
     UndockRobotResult,
 )
+from amrdock.docking.teach import TaughtDock, TaughtDocks, load_taught_docks, taught_target
 from amrdock.geometry.se2 import SE2
 from amrdock.geometry.se3 import yaw_from_quat
-from amrdock.messages import BatteryState, Odometry, PoseWithCovarianceStamped, Twist, Vector3
+from amrdock.messages import BatteryState, Odometry, PoseWithCovarianceStamped, String, Twist, Vector3
 from amrdock.stack.action import ActionServer, GoalHandle, GoalStatus
 from amrdock.stack.node import NodeSpec, Outputs, Port
 from amrdock.stack.nodes.navigation import NavigateToPoseFeedback, NavigateToPoseGoal, NavigateToPoseResult
 from amrdock.stack.tf import TfError, TransformLookup
 
-__all__ = ["DockingControllerKind", "DockingNode", "DockingServerParams", "NavigateClient"]
+__all__ = [
+    "PERCEPTION_RESET_TOPIC",
+    "DockingControllerKind",
+    "DockingNode",
+    "DockingServerParams",
+    "NavigateClient",
+]
+
+PERCEPTION_RESET_TOPIC = "/dock_perception/reset"  # = stack.nodes.perception.RESET_TOPIC
 
 NavHandle = GoalHandle[NavigateToPoseGoal, NavigateToPoseFeedback, NavigateToPoseResult]
 NavigateClient = Callable[[NavigateToPoseGoal, int], NavHandle]  # (goal, now_ns) -> handle
@@ -73,7 +82,11 @@ class DockingControllerKind(enum.Enum):
 @dataclass(frozen=True, slots=True, kw_only=True)
 class DockingServerParams:
     """``docking_server``: the controller in use and each plugin's parameters, the behaviours'
-    parameters, and the node's rate (Hz) and TF tolerance (s)."""
+    parameters, and the node's rate (Hz) and TF tolerance (s).
+
+    ``taught_file``: a taught-docks file (:mod:`amrdock.docking.teach`, written by ``amrdock
+    teach``; ``""``: none). A DockRobot goal naming a taught dock id drives to reproduce its
+    taught observation instead of the nominal contact."""
 
     controller: DockingControllerKind = DockingControllerKind.AMRDOCK
     controller_frequency: float = field(default=50.0, metadata=rule(gt=0.0, le=500.0))
@@ -83,6 +96,7 @@ class DockingServerParams:
     amrdock: AmrdockDockingParams = field(default_factory=AmrdockDockingParams)
     graceful: GracefulParams = field(default_factory=GracefulParams)
     thesis_p: ThesisPlanarParams = field(default_factory=ThesisPlanarParams)
+    taught_file: str = ""
 
 
 def _se2(p: PoseWithCovarianceStamped) -> SE2:
@@ -115,6 +129,11 @@ class DockingNode:
         ]
         self.controller: DockingController = default_docking_registry().create(p.controller.value, plugin)
         self.behavior = ApproachAndDock(catalog, p.behavior)
+        self.taught: TaughtDocks | None = None
+        if p.taught_file:
+            self.taught = load_taught_docks(p.taught_file)
+            self.taught.check_known(catalog.docks)
+        self._perception_entries = 0  # behaviour's INITIAL_PERCEPTION entries answered with a reset
         self.undock_behavior = UndockBehavior(catalog, p.undock)
         self.dock_server: ActionServer[DockRobotGoal, DockRobotFeedback, DockRobotResult] = ActionServer()
         self.undock_server: ActionServer[UndockRobotGoal, None, UndockRobotResult] = ActionServer()
@@ -125,7 +144,7 @@ class DockingNode:
                 Port("/odom", Odometry),
                 Port("/battery_state", BatteryState),
             ),
-            outputs=(Port("/cmd_vel/docking", Twist),),
+            outputs=(Port("/cmd_vel/docking", Twist), Port(PERCEPTION_RESET_TOPIC, String)),
             period_ns=round(1e9 / p.controller_frequency),
         )
         self._tol_ns = round(p.transform_tolerance_s * 1e9)
@@ -227,14 +246,26 @@ class DockingNode:
             error_msg=res.error_msg if res is not None else "",
         )
 
+    def taught_for(self, goal: DockRobotGoal) -> TaughtDock | None:
+        """The taught observation of the goal's dock (``None``: untaught, or an ad-hoc dock pose)."""
+        if self.taught is None or not goal.use_dock_id:
+            return None
+        return self.taught.docks.get(goal.dock_id)
+
     def _dock_step(self, now_ns: int, robot: SE2) -> Outputs:
         handle = self.dock_server.active
         assert handle is not None
         now_s = now_ns * 1e-9
+        estimate = self._estimate
+        taught = self.taught_for(handle.goal)
+        if estimate is not None and taught is not None:  # drive to reproduce the taught observation
+            estimate = DockEstimate(
+                contact_in_fixed=taught_target(estimate.contact_in_fixed, taught), stamp_s=estimate.stamp_s
+            )
         inputs = DockingInputs(
             robot_in_fixed=robot,
             robot_in_map=self._pose("map", now_ns),
-            dock_estimate=self._estimate,
+            dock_estimate=estimate,
             nav=self._nav_report(),
             controller=self._controller_report,
             charge=self._charge,
@@ -242,6 +273,10 @@ class DockingNode:
         )
         cmds = self.behavior.step(now_s, inputs)
         out: Outputs = []
+        if self.behavior.perception_entries != self._perception_entries:
+            # INITIAL_PERCEPTION entered: the dock filter forgets the far-away estimates of the approach
+            self._perception_entries = self.behavior.perception_entries
+            out.append((PERCEPTION_RESET_TOPIC, String(f"INITIAL_PERCEPTION {handle.goal.dock_id}")))
         if cmds.cancel_nav is not None and cmds.cancel_nav in self._nav:
             self._nav[cmds.cancel_nav].cancel()
         if cmds.send_nav is not None:

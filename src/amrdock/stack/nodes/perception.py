@@ -9,6 +9,7 @@ from amrdock.messages import (
     Image,
     PoseArray,
     PoseWithCovarianceStamped,
+    String,
     TFMessage,
 )
 from amrdock.perception.detector import Detection
@@ -19,7 +20,9 @@ from amrdock.perception.pipeline import PipelineParams
 from amrdock.stack.node import NodeSpec, Outputs, Port, StampGate
 from amrdock.stack.tf import TfError, TransformLookup
 
-__all__ = ["DockPerceptionStackNode"]
+__all__ = ["RESET_TOPIC", "DockPerceptionStackNode"]
+
+RESET_TOPIC = "/dock_perception/reset"  # std_msgs/String (data: why); the dock filter starts afresh
 
 
 class DockPerceptionStackNode:
@@ -31,7 +34,10 @@ class DockPerceptionStackNode:
     ``base_footprint`` in ``fixed_frame`` at its stamp by interpolation, so a moving
     robot's image is never paired with the wrong pose. Outputs: ``/aruco_markers``
     and ``/aruco_poses`` (optical frame), ``/dock_poses`` and ``/dock_pose`` (filtered
-    contact in ``fixed_frame``).
+    contact in ``fixed_frame``). A message on ``/dock_perception/reset`` (``RESET_TOPIC``; the
+    docking server sends one when its behaviour enters INITIAL_PERCEPTION) makes the dock pose
+    filter and the ROI tracker start afresh, so far-away estimates of a long approach do not
+    linger in the final docking.
     """
 
     def __init__(
@@ -53,6 +59,7 @@ class DockPerceptionStackNode:
                 Port("/camera/image_raw", Image),
                 Port("/camera/camera_info", CameraInfo),
                 Port("/tf", TFMessage),
+                Port(RESET_TOPIC, String),
             ),
             outputs=(
                 Port("/aruco_markers", ArucoMarkers),
@@ -67,6 +74,7 @@ class DockPerceptionStackNode:
         self.last: DockPoseEstimate | None = None
         self.last_detections: tuple[int, tuple[Detection, ...]] | None = None  # (image stamp ns, markers)
         self.images = 0
+        self.resets = 0  # filter resets asked for on RESET_TOPIC
 
     def _place(self, stamp_ns: int, _image: Image) -> SE2 | None:
         try:
@@ -75,6 +83,9 @@ class DockPerceptionStackNode:
             return None
 
     def on_message(self, topic: str, msg: object, now_ns: int) -> Outputs:
+        if topic == RESET_TOPIC and isinstance(msg, String):
+            self.reset()
+            return []
         if isinstance(msg, CameraInfo):
             self._info = msg
             return []
@@ -89,6 +100,18 @@ class DockPerceptionStackNode:
             assert isinstance(base, SE2)
             out += self._process(image, base)
         return out
+
+    @property
+    def camera_info(self) -> CameraInfo | None:
+        """The last ``CameraInfo`` received (``None`` before the first)."""
+        return self._info
+
+    def reset(self) -> None:
+        """Start the dock pose filter afresh (images already queued are processed by the new one)."""
+        self.resets += 1
+        self.last = None
+        if self._node is not None:
+            self._node.reset()
 
     def _process(self, image: Image, base_in_fixed: SE2) -> Outputs:
         assert self._info is not None

@@ -1,0 +1,54 @@
+# benchmark_room_mount-v1: benchmark_room-v1 (the thesis's small, repeatable measurement room,
+# one ArUco V dock on the west side; poses [x_m, y_m, yaw_deg] in map) with the camera mounted
+# 3 mm / 0.3 deg off its nominal pose (noise.camera.mount_error). The stack keeps the nominal
+# extrinsic (URDF, TF, CameraInfo); only the simulator and ground truth know. The
+# `amrdock bench docking` conditions mount_error and mount_error_taught run here.
+id: benchmark_room_mount-v1
+version: 1
+description: benchmark_room-v1 with the camera 3 mm / 0.3 deg off its nominal mount.
+seed: 0
+robot: amr-v1
+world:
+  size: [10.0, 8.0]
+  wall_height_m: 2.5
+  boxes:
+    - {name: box_ne, center: [8.6, 6.8], size: [1.2, 0.8, 1.0], kind: clutter}
+    - {name: box_se, center: [8.0, 1.0], size: [0.8, 0.8, 1.2], yaw_deg: 30.0, kind: clutter}
+    - {name: pillar_c, center: [6.0, 5.5], size: [0.4, 0.4, 2.5], kind: building}
+    - {name: shelf_n, center: [3.5, 7.6], size: [3.0, 0.6, 1.8], kind: rack}
+    - {name: pallet_s, center: [4.0, 0.6], size: [1.2, 0.8, 0.9], kind: pallet}
+dock_types:
+  aruco_vee3_v1:
+    # amrdock's default dock: a 0.18 m DICT_5X5_250 marker (id 7) flat on the backboard between
+    # two 0.18 m wings (ids 8, 9) turned 45 deg toward the approach axis (a concave "V"). The
+    # angled wings make yaw observable head-on and the rig has no planar flip; chosen by
+    # measurement (amrdock.eval.bench_markers, see the perception report). Wing centres at
+    # y = +-0.32 m; each wing's inner edge touches the backboard face.
+    markers:
+      - {id: 7, dictionary: DICT_5X5_250, size_m: 0.18, quiet_zone_m: 0.03, xyz: [0.002, 0.0, 0.35], rpy_deg: [90.0, 0.0, 90.0]}
+      - {id: 8, dictionary: DICT_5X5_250, size_m: 0.18, quiet_zone_m: 0.03, xyz: [0.102, 0.32, 0.35], rpy_deg: [90.0, 0.0, 45.0]}
+      - {id: 9, dictionary: DICT_5X5_250, size_m: 0.18, quiet_zone_m: 0.03, xyz: [0.102, -0.32, 0.35], rpy_deg: [90.0, 0.0, 135.0]}
+    contact_in_dock: [0.90, 0.0, 180.0]
+    staging_offset_m: 1.0
+    width_m: 0.9
+    backboard_height_m: 0.7
+    lip_length_m: 0.45
+    lip_height_m: 0.03
+docks:
+  - {id: dock_1, type: aruco_vee3_v1, pose: [0.3, 4.0, 0.0]}
+starts:
+  staging: [2.2, 4.0, 180.0]
+  center: [5.0, 4.0, 180.0]
+  room_east: [8.0, 4.0, 90.0]
+routes:
+  loop: [[5.0, 4.0], [7.3, 2.6], [7.4, 4.4], [6.8, 6.6], [4.0, 6.4], [2.5, 4.0], [4.0, 2.0], [5.0, 4.0]]
+noise:
+  lidar: {range_std_m: 0.01, dropout_prob: 0.002, sweep_chunks: 2}
+  camera:
+    pixel_std: 2.0
+    blur_sigma_px: 0.0
+    shadows: false
+    # true camera_link in the nominal one: 3 mm to the left, 0.3 deg of yaw (the errors that bias docking)
+    mount_error: {xyz_m: [0.0, 0.003, 0.0], rpy_deg: [0.0, 0.0, 0.3]}
+  odom: {alpha1: 0.02, alpha2: 0.01, alpha3: 0.02, alpha4: 0.01, alpha5: 0.01}
+  imu: {gyro_std_rps: 0.002, gyro_bias_std_rps: 0.002, gyro_bias_walk_rps: 1.0e-5, accel_std_mps2: 0.02}
