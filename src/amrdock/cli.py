@@ -111,7 +111,62 @@ def _parser() -> argparse.ArgumentParser:
     _add_bench(sub)
     _add_ros(sub)
     _add_bag(sub)
+    _add_teach(sub)
     return ap
+
+
+def _add_teach(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    p = sub.add_parser(
+        "teach", help="commission a dock (teach-in) in simulation; write its taught observation"
+    )
+    p.add_argument("--scenario", required=True)
+    p.add_argument("--dock", default=None, help="dock id (default: the scenario's first)")
+    p.add_argument(
+        "--out",
+        type=Path,
+        required=True,
+        help="taught-docks YAML (an existing one gets this dock added/replaced)",
+    )
+    p.add_argument(
+        "--params", type=Path, default=None, help="stack parameter file or built-in id (default amr-v1)"
+    )
+    p.add_argument("--seed", type=int, default=0)
+
+
+def _cmd_teach(a: argparse.Namespace) -> int:
+    import math
+
+    from amrdock.config.paths import prepare_new_path
+    from amrdock.config.scenario import load_scenario
+    from amrdock.docking.teach import TaughtDocks, load_taught_docks, taught_docks_yaml
+    from amrdock.eval.teach import teach_dock
+    from amrdock.stack.config import load_stack_config
+
+    _non_negative_seed(a.seed)
+    sc = load_scenario(a.scenario)
+    dock = sc.dock(a.dock).id
+    config = load_stack_config(a.params or "amr-v1")
+    docks = dict(load_taught_docks(a.out).docks) if a.out.exists() else {}
+    if not docks:
+        prepare_new_path(a.out, key="--out", what="taught-docks file")
+    res = teach_dock(sc, dock, config=config, seed=a.seed)
+    docks[dock] = res.taught
+    a.out.write_text(taught_docks_yaml(TaughtDocks(docks)))
+    t, s = res.taught.contact_in_base, res.taught.spread
+    print(f"amrdock teach: {sc.id} dock {dock}: contact as perceived at the true contact, in base_footprint")
+    print(
+        f"  taught  x {1000 * t[0]:+.2f} mm  y {1000 * t[1]:+.2f} mm  yaw {math.degrees(t[2]):+.3f} deg"
+        f"   ({res.taught.frames} frames; spread at the contact {1000 * s[0]:.2f} / {1000 * s[1]:.2f} mm,"
+        f" {math.degrees(s[2]):.3f} deg)"
+    )
+    if res.at_contact is not None:
+        c = res.at_contact.contact_in_base
+        print(
+            f"  the contact's view alone: x {1000 * c[0]:+.2f} mm  y {1000 * c[1]:+.2f} mm"
+            f"  yaw {math.degrees(c[2]):+.3f} deg ({res.at_contact.frames} frames)"
+        )
+    print(f"  wrote {a.out} (use it as docking_server.taught_file)")
+    return EXIT_OK
 
 
 def _cmd_demo(a: argparse.Namespace) -> int:
@@ -383,6 +438,7 @@ COMMANDS = {
     "localize": _cmd_localize,
     "ros": _cmd_ros,
     "bag": _cmd_bag,
+    "teach": _cmd_teach,
 }
 
 

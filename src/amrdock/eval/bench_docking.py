@@ -39,13 +39,14 @@ from typing import Any
 
 import numpy as np
 
-from amrdock.config.scenario import Scenario
+from amrdock.config.scenario import Scenario, load_scenario
 from amrdock.control.docking import time_optimal_dock_bound
 from amrdock.docking.teach import TaughtDocks, taught_docks_yaml
 from amrdock.eval.demo import run_docking
 from amrdock.eval.probes import TruthTrack
 from amrdock.eval.stackrun import publish_initial_pose, start_stack_run
 from amrdock.eval.stats import distribution
+from amrdock.eval.teach import teach_dock
 from amrdock.geometry.se2 import SE2
 from amrdock.sim.simulator import SimOptions
 from amrdock.stack.config import StackConfig, load_stack_config
@@ -99,9 +100,6 @@ def docking_config(method: str, params: str | None, *, taught_file: str = "") ->
 def commissioned_file(scenario_id: str, dock_id: str, params: str | None) -> str:
     """Teach dock ``dock_id`` of built-in ``scenario_id`` once (per process) and return the path
     of the taught-docks file (in a temporary folder removed at exit)."""
-    from amrdock.config.scenario import load_scenario  # noqa: PLC0415
-    from amrdock.eval.teach import teach_dock  # noqa: PLC0415
-
     res = teach_dock(
         load_scenario(scenario_id),
         dock_id,
