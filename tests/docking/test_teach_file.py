@@ -166,3 +166,16 @@ def test_docking_server_checks_the_taught_docks_against_the_database(tmp_path: P
         == load_taught_docks(tmp_path / "docks.taught.yaml").docks["dock_1"]
     )
     assert node.taught_for(DockRobotGoal(use_dock_id=False, dock_pose=SE2())) is None
+
+
+def test_teach_cli_refuses_a_bad_existing_taught_file_before_running(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from amrdock.cli import main
+
+    bad = _write(tmp_path, GOOD.replace("frames: 90", "frames: -1"))
+    assert main(["teach", "--scenario", "benchmark_room_mount-v1", "--out", str(bad)]) == 1
+    err = capsys.readouterr().err
+    assert f"{bad}: docks.dock_1.frames: must be >= 1" in err
+    assert main(["teach", "--scenario", "benchmark_room_mount-v1", "--dock", "nope", "--out", str(bad)]) == 1
+    assert "no dock with id 'nope'" in capsys.readouterr().err
