@@ -17,6 +17,7 @@ ALLOWED = {
     "rclpy": (),
     "rosbags": ("runtime",),
     "pupil_apriltags": ("perception",),
+    "foxglove": ("live",),
 }
 CORE = (
     "geometry",
@@ -37,6 +38,8 @@ FORBIDDEN: dict[str, tuple[str, ...]] = {
     "stack": _OUTER,
     "runtime": ("amrdock.sim",),
     "sim": ("amrdock.eval",),
+    # the live view serves a bus (runtime) and the stack's state: never the simulator or the eval
+    "live": ("amrdock.sim", "amrdock.eval", "amrdock.cli", "amrdock.config.scenario"),
 }
 
 

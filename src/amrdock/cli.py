@@ -8,9 +8,13 @@ import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from amrdock import __version__
 from amrdock.errors import AmrdockError, ConfigError
+
+if TYPE_CHECKING:
+    from amrdock.live.attach import LiveOptions
 
 __all__ = ["main"]
 
@@ -56,6 +60,29 @@ def _add_bench(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     )
 
 
+def _add_live_flags(p: argparse.ArgumentParser) -> None:
+    """``--live``, ``--live-host``, ``--live-port``: serve the run to Foxglove (WebSocket)."""
+    p.add_argument(
+        "--live", action="store_true", help="serve the run live to Foxglove (WebSocket), at real time"
+    )
+    p.add_argument("--live-host", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
+    p.add_argument("--live-port", type=int, default=8765, help="port (default 8765; 0: any free port)")
+
+
+def _live_options(a: argparse.Namespace) -> LiveOptions | None:
+    """The demo's ``LiveOptions`` for ``--live`` (``None`` without it); prints where to connect."""
+    if not a.live:
+        return None
+    from amrdock.live.attach import LiveOptions
+    from amrdock.live.layout import layout_path
+
+    def ready(url: str) -> None:
+        print(f"amrdock demo: live view at {url} (Foxglove: Open connection -> Foxglove WebSocket)")
+        print(f"  layout: {layout_path()}", flush=True)
+
+    return LiveOptions(host=a.live_host, port=a.live_port, on_ready=ready)
+
+
 def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="amrdock", description=__doc__)
     ap.add_argument("--version", action="version", version=f"amrdock {__version__}")
@@ -78,6 +105,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--no-markers", action="store_true", help="no /markers/* MarkerArray topics in the bag")
     p.add_argument("--seed", type=int, default=None)
     p.add_argument("--no-camera", action="store_true")
+    _add_live_flags(p)
 
     p = sub.add_parser("map", help="maps of scenarios")
     msub = p.add_subparsers(dest="map_command", required=True)
@@ -184,7 +212,7 @@ def _cmd_demo(a: argparse.Namespace) -> int:
         prepare_new_path(a.record, key="--record", what="recording")
     res = run_demo(
         sc, start=a.start, out_dir=a.out, record=a.record, seed=a.seed, camera=not a.no_camera, config=config,
-        camera_format=CameraFormat(a.camera_format), markers=not a.no_markers,
+        camera_format=CameraFormat(a.camera_format), markers=not a.no_markers, live=_live_options(a),
     )  # fmt: skip
     print(f"amrdock demo: {res.scenario}, {res.start} -> the dock, the stack driving itself")
     outcome = "succeeded" if res.succeeded else f"{res.status} (code {res.error_code}: {res.error_msg})"

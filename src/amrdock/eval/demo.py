@@ -30,6 +30,7 @@ from amrdock.eval.stackrun import publish_initial_pose, start_stack_run
 from amrdock.eval.stats import distribution
 from amrdock.eval.viz import CameraFormat, add_recording_viz
 from amrdock.geometry.se2 import SE2, wrap_angle
+from amrdock.live.attach import LiveOptions, LiveView, start_live
 from amrdock.messages import Image, LaserScan, NavPath
 from amrdock.perception.draw import draw_detections
 from amrdock.runtime.recorder import DEFAULT_EPOCH_NS, Recorder
@@ -192,11 +193,13 @@ def run_demo(
     camera_format: CameraFormat = CameraFormat.RAW,
     markers: bool = True,
     epoch_ns: int = DEFAULT_EPOCH_NS,
+    live: LiveOptions | None = None,
 ) -> DemoResult:
     """Navigate from ``start`` to the dock's staging pose with the stack in the loop, then (with
     ``dock`` and the camera) dock with a DockRobot goal and charge; write
     pictures (and a bag: ``camera_format`` raw or compressed, the marker topics when
-    ``markers``, sim time 0 written as ``epoch_ns``)."""
+    ``markers``, sim time 0 written as ``epoch_ns``); with ``live``, serve the run to Foxglove
+    as it goes (paced to the wall clock, the same topics and stamps as the bag)."""
     if start not in scenario.starts:
         raise ConfigError(
             scenario.id, f"starts.{start}", f"no such start (known: {', '.join(scenario.starts)})"
@@ -239,15 +242,22 @@ def run_demo(
     exy = rng.normal(0.0, 0.05, 2)
     err = SE2(float(exy[0]), float(exy[1]), math.radians(float(rng.normal(0.0, 1.0))))
     recorder = None
-    if record is not None:
+    live_view: LiveView | None = None
+    if record is not None or live is not None:  # the marker topics, for the bag and the live view
         sizes = [m.size_m for m in scenario.dock_types[scenario.dock().type].markers]
         exclude = add_recording_viz(
             bus, stack, robot.footprint(), marker_sizes_m=sizes, camera_format=camera_format, markers=markers
         )
-        recorder = Recorder(record, bus, epoch_ns=epoch_ns, exclude=exclude)
+        if record is not None:
+            recorder = Recorder(record, bus, epoch_ns=epoch_ns, exclude=exclude)
+        if live is not None:
+            live_view = start_live(sched, stack, live, epoch_ns=epoch_ns)
     t0 = time.perf_counter()
     try:
-        with recorder if recorder is not None else contextlib.nullcontext():
+        with (
+            recorder if recorder is not None else contextlib.nullcontext(),
+            live_view if live_view is not None else contextlib.nullcontext(),
+        ):
             publish_initial_pose(bus, stack, start_pose * err, std_xy_m=0.1, std_yaw_rad=math.radians(3.0))
             sched.run_for(1.0)  # the localizer settles on the given pose
             t_goal = sched.now_ns

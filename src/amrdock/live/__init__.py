@@ -1,0 +1,1 @@
+"""Live view: the running simulation served to Foxglove over WebSocket (foxglove-sdk)."""
