@@ -278,3 +278,23 @@ def test_pacer_paces_a_real_run(room: Scenario) -> None:
         assert time.monotonic() - t0 >= 0.38
     finally:
         run.close()
+
+
+def test_latched_topic_reaches_a_subscriber_while_the_run_goes_on() -> None:
+    """A latched message published before the client came is replayed to it, even when the run
+    never pauses (the replays wait for the subscription to take effect)."""
+    bus = Bus()
+    bus.advertise("/robot_description", String, latched=True)
+    bus.advertise("/chatter", String)
+    bus.publish("/robot_description", String("<robot name='amr'/>"), publisher="sim")
+    with LiveServer(bus, port=0) as server, Client.open(server.url) as client:
+        client.subscribe("/robot_description", "/chatter")
+        t_end = time.monotonic() + 1.3
+        while time.monotonic() < t_end:  # a run that publishes every 5 ms and never waits
+            bus.now_ns += 5_000_000
+            bus.publish("/chatter", String("tick"))
+            time.sleep(0.005)
+        client.drain(0.3)
+        got = [m.data for m in client.decoded("/robot_description")]
+        assert 1 <= len(got) <= 2 and set(got) == {"<robot name='amr'/>"}  # replays at 0.2 s, 1 s
+        assert len(client.decoded("/chatter")) > 20

@@ -79,17 +79,21 @@ def start_live(
     if stack is not None and "docking_server" in stack.nodes:
         phase = PhasePublisher(bus, stack)
         sched.add(phase, period_ns=phase.period_ns)
+    drawn = stack is not None and stack.perception is not None and "/camera/image_raw" in bus.topics
+    overlay_topic = stack.topic(OVERLAY_TOPIC) if stack is not None else OVERLAY_TOPIC
     server = LiveServer(
         bus,
         host=options.host,
         port=options.port,
         epoch_ns=epoch_ns,
         exclude=() if options.ground_truth else (GROUND_TRUTH_NS,),
+        extra={overlay_topic: "sensor_msgs/msg/CompressedImage"} if drawn else None,
     )
     overlay = None
-    if stack is not None and stack.perception is not None and "/camera/image_raw" in bus.topics:
-        log = server.add_channel(stack.topic(OVERLAY_TOPIC), "sensor_msgs/msg/CompressedImage")
-        overlay = MarkerOverlay(bus, stack, log, lambda: server.watched(stack.topic(OVERLAY_TOPIC)))
+    if drawn and stack is not None:
+        overlay = MarkerOverlay(
+            bus, stack, server.logger(overlay_topic), lambda: server.watched(overlay_topic)
+        )
     pacer = None
     if options.rate is not None:
         pacer = RealTimePacer(rate=options.rate, on_tick=server.service)

@@ -15,8 +15,10 @@ names, types, stamps and one layout.
   subscribes to its channel (the raw camera costs nothing unwatched).
 * Latched topics (``/tf_static``, ``/map``, ``/robot_description``, the dock and
   footprint markers): the WebSocket protocol has no transient local durability,
-  so what the bus keeps of them (one message per publisher) is sent again after
-  a client subscribes, at the next message tap or :meth:`LiveServer.service`.
+  so what the bus keeps of them (one message per publisher) is sent again 0.2 s,
+  1 s and 3 s (wall time) after a client subscribes, at a message tap or
+  :meth:`LiveServer.service` (a subscription takes effect some time after the
+  server reports it, longer under load).
 * Time: stamps and log times are sim time + ``epoch_ns`` (as in a bag), and the
   server announces that time (``Capability.Time``) so that the app's clock is
   the simulation's, not the wall clock.
@@ -31,7 +33,8 @@ mix.
 from __future__ import annotations
 
 import threading
-from collections.abc import Callable
+import time
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from types import TracebackType
 
@@ -48,6 +51,7 @@ __all__ = ["DEFAULT_HOST", "DEFAULT_PORT", "LiveError", "LiveServer", "ros2_sche
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8765
 TIME_PERIOD_NS = 10_000_000  # announce the server time at most every 10 ms of sim time
+REPLAY_AFTER_S = (0.2, 1.0, 3.0)  # wall time from a subscription to each replay of a latched topic
 
 
 class LiveError(AmrdockError):
@@ -69,20 +73,33 @@ class _Topic:
 
 
 class _Listener(ServerListener):
-    """Server callbacks (on the server's threads): remember channels that gained a subscriber."""
+    """Server callbacks (on the server's threads): remember when channels gained a subscriber.
 
-    def __init__(self) -> None:
+    The server calls ``on_subscribe`` before the new subscription is guaranteed to receive
+    messages (under load a message logged at once can be lost to it, and the protocol has no
+    acknowledgement), so a channel is handed out at each of ``REPLAY_AFTER_S`` of wall time
+    after its subscription: a latched message then arrives, possibly more than once (which a
+    latched topic tolerates: the same transforms, map or markers again).
+    """
+
+    def __init__(self, after_s: tuple[float, ...] = REPLAY_AFTER_S) -> None:
         self.lock = threading.Lock()
-        self.new_subscriptions: set[int] = set()
+        self.after_s = after_s
+        self.pending: list[tuple[float, int]] = []  # (wall time due, monotonic s; channel id)
 
     def on_subscribe(self, client: Client, channel: ChannelView) -> None:
+        now = time.monotonic()
         with self.lock:
-            self.new_subscriptions.add(channel.id)
+            self.pending += [(now + dt, channel.id) for dt in self.after_s]
 
-    def take_new(self) -> set[int]:
+    def take_due(self) -> set[int]:
+        """The channels with a replay due now (each due time is handed out once)."""
+        now = time.monotonic()
         with self.lock:
-            new, self.new_subscriptions = self.new_subscriptions, set()
-        return new
+            due = {cid for t, cid in self.pending if t <= now}
+            if due:
+                self.pending = [(t, cid) for t, cid in self.pending if t > now]
+        return due
 
 
 class LiveServer:
@@ -93,6 +110,8 @@ class LiveServer:
         port: the TCP port (``0``: any free one; :attr:`port` tells which).
         epoch_ns: the wall-clock time (ns since 1970, UTC) that sim time 0 is shown as.
         exclude: topics not to serve: an entry ending in ``/`` is a prefix, else one topic.
+        extra: topics that are not on the bus and their ROS types (the annotated camera), fed
+            through :meth:`logger`.
         name: the server name the app shows.
 
     Use as a context manager or call :meth:`close`.
@@ -106,6 +125,7 @@ class LiveServer:
         port: int = DEFAULT_PORT,
         epoch_ns: int = DEFAULT_EPOCH_NS,
         exclude: tuple[str, ...] = (GROUND_TRUTH_NS,),
+        extra: Mapping[str, str] | None = None,
         name: str = "amrdock",
     ) -> None:
         if not 0 <= port <= 65535:
@@ -116,8 +136,21 @@ class LiveServer:
         self.host = host
         self.epoch_ns = epoch_ns
         self.exclude = exclude
+        extra = dict(extra or {})
         self._ctx = foxglove.Context()
         self._listener = _Listener()
+        self._topics: dict[str, _Topic] = {}
+        self._by_channel: dict[int, _Topic] = {}
+        self._next_time_ns = 0
+        self._closed = False
+        self.counts: dict[str, int] = {}  # messages sent per topic (encoded for at least one client)
+        # every channel exists before the server does: a client that connects while channels are
+        # being added can be told of one that the server does not know yet ("unknown channel")
+        for topic, info in bus.topics.items():
+            if not self.excluded(topic):
+                self._channel(topic, ros_type_name(info.msgtype), latched=info.latched)
+        for topic, typename in extra.items():
+            self._channel(topic, typename, latched=False)
         try:
             self._server: WebSocketServer = foxglove.start_server(
                 name=name,
@@ -128,15 +161,9 @@ class LiveServer:
                 context=self._ctx,
             )
         except Exception as exc:  # the SDK raises its own RuntimeError types (address in use, ...)
+            for t in self._topics.values():
+                t.channel.close()
             raise LiveError(f"cannot serve the live view on {host}:{port}: {exc}") from exc
-        self._topics: dict[str, _Topic] = {}
-        self._by_channel: dict[int, _Topic] = {}
-        self._next_time_ns = 0
-        self._closed = False
-        self.counts: dict[str, int] = {}  # messages sent per topic (encoded for at least one client)
-        for topic, info in bus.topics.items():
-            if not self.excluded(topic):
-                self._channel(topic, ros_type_name(info.msgtype), latched=info.latched)
         bus.tap(self._on_message)
 
     @property
@@ -157,10 +184,10 @@ class LiveServer:
         """Whether ``topic`` is not served (see ``exclude``)."""
         return any(topic == e or (e.endswith("/") and topic.startswith(e)) for e in self.exclude)
 
-    def add_channel(self, topic: str, typename: str) -> Callable[[object, int], None]:
-        """Advertise an extra topic of ROS type ``typename`` that is not on the bus (the annotated
-        camera); returns ``log(msg, now_ns)`` for it (the message is encoded only when watched)."""
-        t = self._channel(topic, typename, latched=False)
+    def logger(self, topic: str) -> Callable[[object, int], None]:
+        """``log(msg, now_ns)`` for one of the ``extra`` topics (or any served topic), which
+        encodes and sends ``msg`` only while a client watches."""
+        t = self._topics[topic]
 
         def log(msg: object, now_ns: int) -> None:
             if not self._closed and t.channel.has_sinks():
@@ -214,7 +241,7 @@ class LiveServer:
         if now_ns >= self._next_time_ns:
             self._next_time_ns = now_ns - now_ns % TIME_PERIOD_NS + TIME_PERIOD_NS
             self._server.broadcast_time(now_ns + self.epoch_ns)
-        new = self._listener.take_new()
+        new = self._listener.take_due()
         if new:
             kept = self.bus.latched()
             for cid in new:
