@@ -392,6 +392,7 @@ def _add_ros(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     s.add_argument("--no-odom-tf", action="store_true", help="no /tf odom -> base_footprint")
     s.add_argument("--no-ground-truth", action="store_true", help="no /ground_truth/* topics")
     s.add_argument("--wait-for-subscriber", metavar="TOPIC", default=None, help="start once TOPIC is read")
+    _add_live_flags(s)
 
 
 def _add_bag(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -452,6 +453,8 @@ def _cmd_ros(a: argparse.Namespace) -> int:
     argv += [] if a.wait_for_subscriber is None else ["--wait-for-subscriber", a.wait_for_subscriber]
     flags = {"--fast": a.fast, "--no-camera": a.no_camera, "--no-odom-tf": a.no_odom_tf}
     flags["--no-ground-truth"] = a.no_ground_truth
+    flags["--live"] = a.live
+    argv += ["--live-host", a.live_host, "--live-port", str(a.live_port)] if a.live else []
     argv += [f for f, on in flags.items() if on]
     sys.stdout.flush()
     os.execv(argv[0], argv)  # the ROS venv's python re-executes itself (its .pth) anyway

@@ -204,6 +204,37 @@ def test_layout_parses_and_refers_to_advertised_topics(live_run: tuple[StackRun,
     assert {OVERLAY_TOPIC, PHASE_TOPIC, "/cmd_vel", "/odom"} <= topics
 
 
+def test_demo_live_serves_the_run_paced(room: Scenario, tmp_path: Path) -> None:
+    """``run_demo(live=...)`` (what ``amrdock demo --live`` calls): a short slice (navigation
+    cut off at 0.5 s) is served to a client that connected when the server came up, and the
+    pacer holds the run to the wall clock."""
+    from amrdock.eval.demo import run_demo
+
+    clients: list[Client] = []
+    with contextlib.ExitStack() as stack:
+
+        def ready(url: str) -> None:
+            client = stack.enter_context(Client.open(url))
+            client.subscribe("/scan", "/tf_static", PHASE_TOPIC)
+            clients.append(client)
+
+        t0 = time.monotonic()
+        res = run_demo(
+            room, start="room_east", out_dir=tmp_path / "out", camera=False, timeout_s=0.5,
+            live=LiveOptions(port=0, rate=1.0, on_ready=ready),
+        )  # fmt: skip
+        wall = time.monotonic() - t0
+        (client,) = clients
+        with contextlib.suppress(ConnectionClosed):
+            client.drain(0.5)
+    assert res.sim_time_s > 1.5
+    assert wall >= 0.95 * res.sim_time_s  # never faster than real time
+    scans = client.decoded("/scan")
+    assert len(scans) >= 10 and scans[-1].header.frame_id == "base_footprint"
+    assert "base_link" in {tf.child_frame_id for m in client.decoded("/tf_static") for tf in m.transforms}
+    assert "navigating" in {m.data for m in client.decoded(PHASE_TOPIC)}
+
+
 def _listen_address(port: int) -> str:
     """The local address of the TCP socket listening on ``port`` (from /proc/net/tcp)."""
     for line in Path("/proc/net/tcp").read_text().splitlines()[1:]:

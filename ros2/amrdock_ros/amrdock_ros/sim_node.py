@@ -26,7 +26,7 @@ import sys
 import time
 from collections.abc import Sequence
 from types import FrameType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -46,6 +46,9 @@ from amrdock.runtime.bus import GROUND_TRUTH_NS
 from amrdock.sim.session import SimSession, make_session
 from amrdock.sim.simulator import SimOptions
 from amrdock_ros.convert import from_ros, ros_class, ros_type_name, to_ros
+
+if TYPE_CHECKING:
+    from amrdock.live.attach import LiveView
 
 __all__ = ["SimNode", "main"]
 
@@ -184,7 +187,24 @@ def _parser() -> argparse.ArgumentParser:
         default=None,
         help="start the clock only once TOPIC has a subscriber (a recorder of a --fast run)",
     )
+    ap.add_argument("--live", action="store_true", help="also serve the bus live to Foxglove (WebSocket)")
+    ap.add_argument("--live-host", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
+    ap.add_argument("--live-port", type=int, default=8765, help="port (default 8765; 0: any free)")
     return ap
+
+
+def _start_live(session: SimSession, a: argparse.Namespace) -> LiveView:
+    """``--live``: the Foxglove live view of the simulator's bus (amrdock.live; already paced
+    here, so no pacer; no stack in this process, so no plan, fields or docking phase)."""
+    from amrdock.live.attach import LiveOptions, start_live  # noqa: PLC0415  (foxglove-sdk only when asked)
+
+    live = start_live(
+        session.scheduler,
+        None,
+        LiveOptions(host=a.live_host, port=a.live_port, rate=None, ground_truth=not a.no_ground_truth),
+    )
+    print(f"[amrdock sim] live view at {live.server.url} (Foxglove WebSocket)", flush=True)
+    return live
 
 
 def run(a: argparse.Namespace) -> int:
@@ -209,6 +229,7 @@ def run(a: argparse.Namespace) -> int:
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = Node("amrdock_sim")
     bridge = SimNode(node, session, odom_tf=not a.no_odom_tf, ground_truth=not a.no_ground_truth)
+    live = _start_live(session, a) if a.live else None
     ex = SingleThreadedExecutor()
     ex.add_node(node)
     sched = session.scheduler
@@ -260,6 +281,8 @@ def run(a: argparse.Namespace) -> int:
             f"({sim_s / max(wall_s, 1e-9):.2f}x real time); cmd_vel received: {bridge.cmd_vel_received}",
             flush=True,
         )
+        if live is not None:
+            live.close()
         ex.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()

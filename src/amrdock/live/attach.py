@@ -76,7 +76,7 @@ def start_live(
     """
     bus = sched.bus
     phase = None
-    if stack is not None and "docking_server" in stack.nodes:
+    if stack is not None and ("docking_server" in stack.nodes or "navigation" in stack.nodes):
         phase = PhasePublisher(bus, stack)
         sched.add(phase, period_ns=phase.period_ns)
     drawn = stack is not None and stack.perception is not None and "/camera/image_raw" in bus.topics
