@@ -235,6 +235,30 @@ def test_demo_live_serves_the_run_paced(room: Scenario, tmp_path: Path) -> None:
     assert "navigating" in {m.data for m in client.decoded(PHASE_TOPIC)}
 
 
+def test_bare_simulator_live_view(room: Scenario) -> None:
+    """``amrdock ros sim --live``'s call: no stack, so the viewer gets the robot's own topics and
+    ``odom -> base_footprint`` made from wheel odometry (paced by the caller, not here)."""
+    from amrdock.sim.session import make_session
+
+    session = make_session(room, seed=2, options=SimOptions(camera=False))
+    try:
+        with start_live(session.scheduler, None, LiveOptions(port=0, rate=None)) as view:
+            assert view.phase is None and view.overlay is None and view.pacer is None
+            with Client.open(view.server.url) as client:
+                assert OVERLAY_TOPIC not in client.channels and PHASE_TOPIC not in client.channels
+                client.subscribe("/tf", "/lidar_rear/scan", "/tf_static")
+                client.drain(0.3)
+                session.scheduler.run_for(0.5)
+                client.drain()
+    finally:
+        session.close()
+    tfs = [tf for m in client.decoded("/tf") for tf in m.transforms]
+    assert len(tfs) >= 10
+    assert {(tf.header.frame_id, tf.child_frame_id) for tf in tfs} == {("odom", "base_footprint")}
+    assert client.decoded("/lidar_rear/scan")[-1].header.frame_id == "lidar_rear"
+    assert "lidar_rear" in {tf.child_frame_id for m in client.decoded("/tf_static") for tf in m.transforms}
+
+
 def _listen_address(port: int) -> str:
     """The local address of the TCP socket listening on ``port`` (from /proc/net/tcp)."""
     for line in Path("/proc/net/tcp").read_text().splitlines()[1:]:

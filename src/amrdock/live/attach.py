@@ -13,6 +13,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from types import TracebackType
 
+from amrdock.live.odom_tf import OdomTf
 from amrdock.live.overlay import OVERLAY_TOPIC, MarkerOverlay
 from amrdock.live.pacing import RealTimePacer
 from amrdock.live.phase import PhasePublisher
@@ -71,8 +72,8 @@ def start_live(
     """Serve the run on ``sched``'s bus live (see the module docstring).
 
     ``stack``: the stack in the loop (``None``: a bare simulator, as ``amrdock ros sim``: then
-    there is no phase or drawn markers, only what is on the bus); stamps are sim time +
-    ``epoch_ns``.
+    there is no phase or drawn markers, only what is on the bus, plus ``odom -> base_footprint``
+    on ``/tf`` from wheel odometry); stamps are sim time + ``epoch_ns``.
     """
     bus = sched.bus
     phase = None
@@ -81,14 +82,20 @@ def start_live(
         sched.add(phase, period_ns=phase.period_ns)
     drawn = stack is not None and stack.perception is not None and "/camera/image_raw" in bus.topics
     overlay_topic = stack.topic(OVERLAY_TOPIC) if stack is not None else OVERLAY_TOPIC
+    extra = {overlay_topic: "sensor_msgs/msg/CompressedImage"} if drawn else {}
+    odom_tf = stack is None and "/tf" not in bus.topics and "/wheel/odom" in bus.topics
+    if odom_tf:  # a bare simulator: the viewer still gets odom -> base_footprint
+        extra["/tf"] = "tf2_msgs/msg/TFMessage"
     server = LiveServer(
         bus,
         host=options.host,
         port=options.port,
         epoch_ns=epoch_ns,
         exclude=() if options.ground_truth else (GROUND_TRUTH_NS,),
-        extra={overlay_topic: "sensor_msgs/msg/CompressedImage"} if drawn else None,
+        extra=extra,
     )
+    if odom_tf:
+        OdomTf(bus, server.logger("/tf"), lambda: server.watched("/tf"))
     overlay = None
     if drawn and stack is not None:
         overlay = MarkerOverlay(
