@@ -54,6 +54,7 @@ __all__ = [
     "run_csail_bench",
     "run_csail_experiment",
     "run_csail_trial",
+    "start_score",
 ]
 
 F64 = NDArray[np.float64]
@@ -204,6 +205,34 @@ def estimate_odom_time_offset(
         if e < best_err:
             best, best_err = float(d), e
     return round(best, 6)
+
+
+def start_score(
+    log: CarmenLog,
+    grid: OccupancyGrid,
+    params: NeoLocalizationParams,
+    initial_pose: SE2,
+    *,
+    first_index: int = 0,
+    scans: int = 5,
+    initial_std: tuple[float, float] = (0.05, math.radians(2.0)),
+) -> float:
+    """The median match score of the scan matcher (``params`` with ``min_score`` 0, so that
+    every match counts) over the first ``scans`` scans of ``log`` from ``first_index``,
+    started at ``initial_pose`` (base in ``map``): what a correctly localized scan scores
+    on this map, for :func:`~amrdock.localization.calibrate.check_min_score`. ``nan``
+    when no update ran."""
+    loc = LOCALIZERS["scan_matcher"](grid, replace(params, min_score=0.0), np.random.default_rng(0))
+    cov = np.diag([initial_std[0] ** 2, initial_std[0] ** 2, initial_std[1] ** 2])
+    loc.set_initial_pose(initial_pose, cov)
+    scores: list[float] = []
+    for rec in log.lasers[first_index:]:
+        est = loc.update(Observation(rec.stamp_s, (rec.beams(),)), rec.odom_pose)
+        if est is not None:
+            scores.append(float(est.info["score"]))
+        if len(scores) >= scans:
+            break
+    return float(np.median(scores)) if scores else math.nan
 
 
 def _pose_list(p: SE2) -> list[float]:

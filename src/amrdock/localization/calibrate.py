@@ -21,7 +21,8 @@ without a map. Against the odometry's own increments that gives:
   metre of travel), ``yaw_noise_per_m`` (rad per metre) and
   ``rot_noise_per_rad`` (per radian turned), from a non-negative fit of the
   squared residuals on a constant (the scan matcher's own error), the squared
-  rotation and the squared distance of each pair.
+  rotation and the squared distance of each pair; the constant is
+  ``match_noise_m``, the scan-to-scan matches' own error per axis.
 
 Every figure comes with a bootstrap standard deviation over the scan pairs.
 :func:`required_params` turns a calibration into the localizer noise it
@@ -54,6 +55,8 @@ __all__ = [
     "ParamWarning",
     "calibrate",
     "calibrate_log",
+    "check_min_score",
+    "param_overrides",
     "check_params",
     "match_scan_pair",
     "required_params",
@@ -170,6 +173,7 @@ class Calibration:
     trans_noise_per_m: Estimate
     yaw_noise_per_m: Estimate
     rot_noise_per_rad: Estimate
+    match_noise_m: Estimate
     step_m: float
     step_rad: float
     latency_applied_s: float = 0.0
@@ -190,6 +194,7 @@ class Calibration:
             "trans_noise_per_m": self.trans_noise_per_m.as_dict(),
             "yaw_noise_per_m": self.yaw_noise_per_m.as_dict(),
             "rot_noise_per_rad": self.rot_noise_per_rad.as_dict(),
+            "match_noise_m": self.match_noise_m.as_dict(),
             "step_m": self.step_m,
             "step_rad": self.step_rad,
             "notes": list(self.notes),
@@ -218,7 +223,8 @@ class Calibration:
                 f"  yaw drift: {pm(self.yaw_drift_rad_per_m, 180.0 / math.pi)} deg per metre",
                 f"  random: translation {pm(self.trans_noise_per_m, 100.0)} % per axis,"
                 f" yaw {pm(self.yaw_noise_per_m, 180.0 / math.pi)} deg per metre"
-                f" and {pm(self.rot_noise_per_rad, 100.0)} % of the rotation",
+                f" and {pm(self.rot_noise_per_rad, 100.0)} % of the rotation;"
+                f" scan-to-scan match {pm(self.match_noise_m, 100.0)} cm",
             ]
         )
 
@@ -368,7 +374,7 @@ def calibrate(
     n_used = int(use.sum())
     if n_used < 5:
         notes.append(f"only {n_used} scan pairs matched: no calibration")
-        return Calibration(k - 1, n_used, latency, _NAN, _NAN, _NAN, _NAN, _NAN, _NAN, step_m, step_rad,
+        return Calibration(k - 1, n_used, latency, _NAN, _NAN, _NAN, _NAN, _NAN, _NAN, _NAN, step_m, step_rad,
                            applied, lat_note, tuple(notes))  # fmt: skip
     ou, mu = o[use], m[use]
     w1 = np.ones((1, n_used))
@@ -393,6 +399,7 @@ def calibrate(
     trans_noise = Estimate(math.sqrt(cx[2]), float(np.std(np.sqrt(cx_b[:, 2]))))
     yaw_noise = Estimate(math.sqrt(cy[2]), float(np.std(np.sqrt(cy_b[:, 2]))))
     rot_noise = Estimate(math.sqrt(cy[1]), float(np.std(np.sqrt(cy_b[:, 1]))))
+    match_noise = Estimate(math.sqrt(cx[0]), float(np.std(np.sqrt(cx_b[:, 0]))))
     return Calibration(
         pairs=k - 1,
         pairs_used=n_used,
@@ -403,6 +410,7 @@ def calibrate(
         trans_noise_per_m=trans_noise,
         yaw_noise_per_m=yaw_noise,
         rot_noise_per_rad=rot_noise,
+        match_noise_m=match_noise,
         step_m=step_m,
         step_rad=step_rad,
         latency_applied_s=applied,
@@ -498,6 +506,8 @@ class ParamWarning:
     message: str
 
 
+_BASIN_M = 0.08  # Gauss-Newton basin of the scan matcher at thesis smoothing on a 5 cm map (m)
+_TYPICAL_RANGE_M = 5.0  # range at which a yaw error is turned into a displacement (m)
 # Safety factor on measured errors: a 2-sigma bound of the random part plus the systematic
 # part, chosen a priori (not tuned on the benchmark logs).
 _K_SIGMA = 2.0
@@ -521,7 +531,11 @@ def required_params(cal: Calibration) -> dict[str, dict[str, float]]:
       2 sigma of the random yaw) sets ``min_sample_std_yaw`` and the translation error
       per update ``min_sample_std_xy``; the correlative search windows cover 3x the
       per-update error.
-    * ``amcl``: nav2's alphas are variances per squared motion: ``alpha3`` (trans<-trans)
+      ``update_gain`` >= the steady-state gain ``e^2 / (e^2 + r^2)`` of the translation
+  error of one update ``e`` against the scan matches' own error ``r``;
+  ``search_every_update`` (1 = true) when 3x the error of one update exceeds the
+  solver's basin (8 cm of position, or of yaw at 5 m range).
+* ``amcl``: nav2's alphas are variances per squared motion: ``alpha3`` (trans<-trans)
       = (translation error per metre)^2, ``alpha2`` (rot<-trans) = (yaw drift +
       2 sigma random, rad per metre)^2, ``alpha1`` (rot<-rot) = (rotation error)^2.
     """
@@ -535,6 +549,12 @@ def required_params(cal: Calibration) -> dict[str, dict[str, float]]:
     step = max(cal.step_m, 0.0)
     yaw_step = e_drift * step + e_rot * cal.step_rad
     xy_step = e_xy * step
+    # a steady-state Kalman-like gain: odometry error of one update against the match's own
+    r2 = _val(cal.match_noise_m, 0.01) ** 2
+    gain = xy_step**2 / max(xy_step**2 + r2, 1e-12)
+    # the solver's basin is about the field width (~8 cm at 5 cm cells, thesis smoothing):
+    # beyond a third of it per update, search before every update
+    every = 3.0 * xy_step > _BASIN_M or 3.0 * yaw_step * _TYPICAL_RANGE_M > _BASIN_M
     return {
         "neo_localization2_node": {
             "odometry_std_xy": round(e_xy, 4),
@@ -543,6 +563,8 @@ def required_params(cal: Calibration) -> dict[str, dict[str, float]]:
             "min_sample_std_yaw": round(yaw_step, 4),
             "search_window_xy_m": round(min(2.0, 3.0 * xy_step), 3),
             "search_window_yaw_rad": round(min(1.0, 3.0 * yaw_step), 3),
+            "update_gain": round(min(1.0, gain), 3),
+            "search_every_update": float(every),
         },
         "amcl": {
             "alpha1": round(e_rot**2, 6),
@@ -559,10 +581,65 @@ _WHY = {
     "min_sample_std_yaw": "the solver's seeds do not cover the yaw drift of one update",
     "search_window_xy_m": "the correlative search cannot reach the translation error",
     "search_window_yaw_rad": "the correlative search cannot reach the yaw error",
+    "update_gain": "the low pass keeps too little of each match for odometry this poor",
+    "search_every_update": "the odometry error of one update exceeds the solver's basin",
     "alpha1": "the particles spread too little for the rotation error",
     "alpha2": "the particles spread too little in yaw for the drift per metre",
     "alpha3": "the particles spread too little for the translation error",
 }
+
+
+def param_overrides(
+    cal: Calibration,
+    *,
+    neo: NeoLocalizationParams | None = None,
+    amcl: AmclParams | None = None,
+    start_score: float | None = None,
+) -> dict[str, dict[str, float | bool]]:
+    """The parameter changes the log asks for, per node section: every value of
+    :func:`required_params` above the configured one (``neo`` / ``amcl``, default the
+    thesis's values), ``max_sample_std_*`` raised to the new minima, and, given the
+    scan matcher's ``start_score`` on the map (:func:`check_min_score`), ``min_score``."""
+    neo = neo or NeoLocalizationParams()
+    amcl = amcl or AmclParams()
+    req = required_params(cal)
+    out: dict[str, dict[str, float | bool]] = {}
+    for node, params in (("neo_localization2_node", neo), ("amcl", amcl)):
+        over: dict[str, float | bool] = {}
+        for key, need in req[node].items():
+            if float(getattr(params, key)) < need:
+                over[key] = bool(need) if key == "search_every_update" else need
+        out[node] = over
+    n = out["neo_localization2_node"]
+    if "min_sample_std_xy" in n:
+        n["max_sample_std_xy"] = max(neo.max_sample_std_xy, float(n["min_sample_std_xy"]))
+    if "min_sample_std_yaw" in n:
+        n["max_sample_std_yaw"] = max(neo.max_sample_std_yaw, float(n["min_sample_std_yaw"]))
+    if start_score is not None:
+        w = check_min_score(neo.min_score, start_score)
+        if w is not None:
+            n["min_score"] = w.required
+    return {k: v for k, v in out.items() if v}
+
+
+def check_min_score(min_score: float, start_score: float) -> ParamWarning | None:
+    """A warning when the scan matcher's ``min_score`` is above 80 % of ``start_score``, the
+    median match score of the log's first scans at the known initial pose on this map
+    (scores of real maps stay well below the thesis's simulated ones): the matcher would
+    then reject correct matches and fall back to odometry. The value to set is half the
+    start score."""
+    if not (math.isfinite(start_score) and start_score > 0.0) or min_score <= 0.8 * start_score:
+        return None
+    need = round(0.5 * start_score, 3)
+    return ParamWarning(
+        "neo_localization2_node",
+        "min_score",
+        min_score,
+        need,
+        f"neo_localization2_node.min_score is {min_score:g} but the log's scans score only"
+        f" {start_score:.3f} on this map at the initial pose: correct matches would be rejected"
+        f" (set neo_localization2_node: ros__parameters: min_score: {need:g})",
+    )
 
 
 def check_params(
@@ -584,14 +661,15 @@ def check_params(
         for key, need in req[node].items():
             have = float(getattr(params, key))
             if have < need:
+                shown = ("true" if need else "false") if key == "search_every_update" else f"{need:g}"
                 out.append(
                     ParamWarning(
                         node,
                         key,
                         have,
                         need,
-                        f"{node}.{key} is {have:g} but the log needs >= {need:g}: {_WHY[key]}"
-                        f" (set {node}: ros__parameters: {key}: {need:g})",
+                        f"{node}.{key} is {have:g} but the log needs >= {shown}: {_WHY[key]}"
+                        f" (set {node}: ros__parameters: {key}: {shown})",
                     )
                 )
     lat = cal.latency_s

@@ -230,6 +230,9 @@ class NeoLocalizationParams:
     correlative_search: bool = True
     search_window_xy_m: float = field(default=0.35, metadata=rule(gt=0.0, le=2.0))
     search_window_yaw_rad: float = field(default=0.2, metadata=rule(gt=0.0, le=1.0))
+    # amrdock: also search before every update, over at least 3x the seed spread
+    # (min_sample_std_*): the basin for odometry read seldom (every 1 m / 30 deg)
+    search_every_update: bool = False
 
     def __post_init__(self) -> None:
         if self.min_sample_std_xy > self.max_sample_std_xy:

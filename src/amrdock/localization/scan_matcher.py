@@ -644,7 +644,7 @@ class ScanMatcher:
         reloc, self._reloc = self._reloc, None
         if reloc is not None:
             seeds = np.vstack([seeds, self._relocalization_seeds(reloc, pred_a, pts)])
-        elif self._search_pending and p.correlative_search:
+        elif (self._search_pending or p.search_every_update) and p.correlative_search:
             seeds = np.vstack([seeds, self._search(pred_a, pts)])
         sols, scores = _solve(
             self.field,
@@ -696,11 +696,15 @@ class ScanMatcher:
 
     def _search(self, pred: F64, pts: F64) -> F64:
         """A correlative-search seed ``(1, 3)`` within 3 sigma of ``P`` around ``pred``
-        (capped at the search windows; at least 5 cm and 1 deg)."""
+        (with ``search_every_update`` at least 3 seed spreads; capped at the search windows;
+        at least 5 cm and 1 deg)."""
         p = self.params
         sd = np.sqrt(np.maximum(np.diag(self.P), 0.0))
-        wxy = float(np.clip(3.0 * max(sd[0], sd[1]), 0.05, p.search_window_xy_m))
-        wyaw = float(np.clip(3.0 * sd[2], math.radians(1.0), p.search_window_yaw_rad))
+        sxy, syaw = max(sd[0], sd[1]), sd[2]
+        if p.search_every_update:
+            sxy, syaw = max(sxy, self.sample_std_xy), max(syaw, self.sample_std_yaw)
+        wxy = float(np.clip(3.0 * sxy, 0.05, p.search_window_xy_m))
+        wyaw = float(np.clip(3.0 * syaw, math.radians(1.0), p.search_window_yaw_rad))
         f = self.field
         best, _ = correlative_search(
             f.sdf, (f.ox, f.oy), f.res, pts, pred, window_xy_m=wxy, window_yaw_rad=wyaw
