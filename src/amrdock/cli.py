@@ -118,10 +118,13 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--robot", default="amr-v1")
     p.add_argument("out", type=Path, nargs="?", default=None, help="default: standard output")
 
-    p = sub.add_parser("localize", help="run a localizer over a CARMEN log on a nav2 map")
+    p = sub.add_parser(
+        "localize",
+        help="calibrate the odometry of a CARMEN log and run a localizer over it on a nav2 map",
+    )
     p.add_argument("--carmen", type=Path, required=True, help="raw CARMEN log (.clf or .log[.gz])")
-    p.add_argument("--map", type=Path, required=True, help="nav2 map YAML")
-    p.add_argument("--json", type=Path, required=True)
+    p.add_argument("--map", type=Path, default=None, help="nav2 map YAML (without: calibration only)")
+    p.add_argument("--json", type=Path, default=None, help="write the result here (needs --map)")
     p.add_argument("--reference", type=Path, default=None, help="corrected log of the same run, to score")
     p.add_argument("--localizer", choices=["amcl", "scan_matcher"], default="amcl")
     p.add_argument(
@@ -132,6 +135,16 @@ def _parser() -> argparse.ArgumentParser:
         "--odom-time-offset", type=float, default=0.0, help="s; odometry read at scan stamp + offset"
     )
     p.add_argument("--measurements", choices=["all", "held_out"], default="all")
+    p.add_argument(
+        "--write-params",
+        type=Path,
+        default=None,
+        help="write --params with the values the log's calibration asks for (pass it back with --params)",
+    )
+    p.add_argument(
+        "--apply", action="store_true", help="localize with the fitted parameters and the measured latency"
+    )
+    p.add_argument("--no-calibrate", action="store_true", help="skip the odometry calibration and its checks")
 
     p = sub.add_parser("scenario", help="list or check scenarios")
     p.add_argument("scenario", nargs="?", default=None, help="check this id or file")
@@ -292,9 +305,10 @@ def _cmd_urdf(a: argparse.Namespace) -> int:
 
 def _cmd_localize(a: argparse.Namespace) -> int:
     import math
+    import tempfile
 
     from amrdock.config.paths import prepare_output_file
-    from amrdock.eval.localize_carmen import localize_carmen
+    from amrdock.eval.localize_carmen import calibrate_run, localize_carmen, write_params_file
     from amrdock.eval.report import write_document
 
     _non_negative_seed(a.seed)
@@ -302,17 +316,58 @@ def _cmd_localize(a: argparse.Namespace) -> int:
         raise ConfigError(
             "<command line>", "--odom-time-offset", f"must be finite (got {a.odom_time_offset})"
         )
-    prepare_output_file(a.json, key="--json")
+    if (a.map is None) != (a.json is None):
+        raise ConfigError("<command line>", "--json" if a.map is not None else "--map", "--map and --json go together")
+    if a.no_calibrate and (a.apply or a.write_params is not None):
+        raise ConfigError("<command line>", "--no-calibrate", "--apply and --write-params need the calibration")
+    if a.map is None and a.no_calibrate:
+        raise ConfigError("<command line>", "--map", "nothing to do: give --map and --json, or calibrate")
+    if a.json is not None:
+        prepare_output_file(a.json, key="--json")
+    if a.write_params is not None:
+        prepare_output_file(a.write_params, key="--write-params", suffixes=(".yaml", ".yml"))
+    params, offset = a.params, a.odom_time_offset
+    report = None
+    if not a.no_calibrate:
+        report = calibrate_run(
+            a.carmen, map_yaml=a.map, reference=a.reference, params_file=a.params, odom_time_offset_s=offset, seed=a.seed
+        )
+        print(report.calibration.summary())
+        if report.start_score == report.start_score:  # not nan
+            print(f"  scan matcher score at the initial pose: {report.start_score:.3f}")
+        for w in report.warnings:
+            print(f"WARNING: {w.message}", file=sys.stderr)
+        if not report.warnings:
+            print("the parameters fit the log")
+        lat = report.calibration.latency_s.value
+        header = (
+            f"amrdock localize --carmen {a.carmen}: parameters fitted to the log\n"
+            + report.calibration.summary()
+            + ("" if math.isnan(lat) else f"\nlatency: pass --odom-time-offset {lat:.3f} (not a parameter)")
+        )
+        if a.write_params is not None:
+            write_params_file(report.overrides, a.write_params, base=a.params, header=header)
+            print(f"wrote {a.write_params} (use it with --params)")
+        if a.apply:
+            tmp = Path(tempfile.mkdtemp(prefix="amrdock-localize-")) / "fitted.yaml"
+            params = write_params_file(report.overrides, tmp, base=a.params, header=header)
+            offset = report.calibration.latency_applied_s
+            print(f"applying the fitted parameters and an odometry time offset of {offset:.3f} s")
+    if a.map is None:
+        return EXIT_OK
     doc = localize_carmen(
         a.carmen,
         a.map,
         reference=a.reference,
         localizer=a.localizer,
-        params_file=a.params,
+        params_file=params,
         seed=a.seed,
-        odom_time_offset_s=a.odom_time_offset,
+        odom_time_offset_s=offset,
         measurements=a.measurements,
     )
+    if report is not None:
+        doc.update(report.as_dict())
+        doc["applied"] = bool(a.apply)
     write_document(doc, a.json)
     line = f"{doc['localizer']}: {doc['scans_used']} scans"
     if "pos_err_m" in doc:

@@ -220,14 +220,17 @@ def _start_pose(log: CarmenLog, ref: CarmenLog) -> tuple[SE2, int]:
     return ref.lasers[ri].laser_pose * log.lasers[pairs[ri]].laser_in_base.inverse(), pairs[ri]
 
 
-def run_realdata_trial(data_dir: str | Path, log_name: str, *, seed: int) -> dict[str, Any]:
+def run_realdata_trial(
+    data_dir: str | Path, log_name: str, *, seed: int, max_scans: int | None = None
+) -> dict[str, Any]:
     """One protocol run on ``log_name`` (a name in :data:`REALDATA_LOGS`) with ``seed``:
     ``{"protocol", "log", "map_scans", "map_resolution_m", "step_m", "calibration",
     "fitted", "warnings", "variants": {"fitted": run, "thesis": run}}``, each run with
     ``errors_m``, ``errors_yaw_deg``, ``update_times_ms``, ``scans_used`` (JSON-ready).
 
     ``data_dir`` is the testdata folder (holding ``mit_csail_2d`` and
-    ``radish_corrected_logs``).
+    ``radish_corrected_logs``); ``max_scans`` keeps only the first scans of a corrected
+    log (a short run for tests; not for ``csail_raw``).
     """
     d = Path(data_dir)
     thesis = NeoLocalizationParams()
@@ -244,6 +247,8 @@ def run_realdata_trial(data_dir: str | Path, log_name: str, *, seed: int) -> dic
         protocol = "csail_raw_thinned"
     elif log_name in CORRECTED_LOGS:
         ref = read_carmen(d / "radish_corrected_logs" / f"{log_name}-corrected.log.gz")
+        if max_scans is not None:
+            ref = replace(ref, lasers=ref.lasers[:max_scans])
         even = list(range(0, len(ref.lasers), 2))
         odd = list(range(1, len(ref.lasers), 2))
         map_scans = [ref.lasers[i] for i in even]

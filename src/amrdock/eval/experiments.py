@@ -590,6 +590,73 @@ register(
 )
 
 
+# ---- realdata
+def _realdata_units(config: RunConfig) -> list[tuple[str, int]]:
+    from amrdock.eval.bench_realdata import REALDATA_LOGS  # noqa: PLC0415
+
+    return [(name, k) for name in REALDATA_LOGS for k in range(config.trials)]
+
+
+def _realdata_check(config: RunConfig) -> None:
+    data = Path(config.data or ".")
+    need = [data / "mit_csail_2d" / "mit-csail.clf", data / "radish_corrected_logs" / "intel-corrected.log.gz"]
+    if not all(p.is_file() for p in need):
+        raise ConfigError(
+            str(data), "--data", "needs the testdata folder with mit_csail_2d/ and radish_corrected_logs/"
+        )
+
+
+def _realdata_trial(config: RunConfig, index: int) -> TrialResult:
+    from amrdock.eval.bench_realdata import run_realdata_trial  # noqa: PLC0415
+
+    name, k = _realdata_units(config)[index]
+    return run_realdata_trial(config.data or ".", name, seed=config.seed + k)
+
+
+def _realdata_rows(config: RunConfig, results: Sequence[TrialResult], report_dir: Path | None) -> Rows:
+    from amrdock.eval.bench_realdata import realdata_rows  # noqa: PLC0415
+
+    return realdata_rows(_realdata_units(config), results, seed=config.seed)
+
+
+def _realdata_describe(config: RunConfig, index: int, result: TrialResult) -> str:
+    import numpy as np  # noqa: PLC0415
+
+    name, k = _realdata_units(config)[index]
+    parts = []
+    for variant, run in result["variants"].items():
+        e = np.asarray(run["errors_m"], dtype=np.float64)
+        parts.append(f"{variant} p95 {100 * float(np.percentile(e, 95)) if e.size else float('nan'):.1f} cm")
+    return f"{name} seed {config.seed + k}: " + ", ".join(parts)
+
+
+def _realdata_summary(rows: Rows) -> dict[str, Any]:
+    fitted = [r for r in rows if r.get("variant") == "fitted"]
+    return {
+        "logs": len(fitted),
+        "target_met": sum(bool(r.get("target_met")) for r in fitted),
+        "worst_pos_p95_cm": max((r["pos_err_cm"]["p95"] for r in fitted), default=None),
+    }
+
+
+register(
+    Experiment(
+        name="realdata",
+        help="the default localizer with self-calibrated parameters on real logs (--data: testdata)",
+        trial=_realdata_trial,
+        aggregate=_realdata_rows,
+        default_trials=1,
+        trial_count=lambda c: len(_realdata_units(c)),
+        describe=_realdata_describe,
+        summarize=_realdata_summary,
+        flags=frozenset({"--data"}),
+        default_data="../shared/testdata",  # beside a checkout of the repo
+        check=_realdata_check,
+        timing_fields=frozenset({"update_ms"}),
+    )
+)
+
+
 # ---- approach
 def _approach_units(config: RunConfig) -> list[tuple[str, str, str, int]]:
     from amrdock.eval.bench_approach import approach_units  # noqa: PLC0415

@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 from numpy.typing import NDArray
 
 from amrdock.errors import ConfigError
@@ -36,6 +37,15 @@ from amrdock.localization import (
     NeoLocalizationParams,
     Observation,
 )
+from amrdock.config._validate import read_builtin_or_file
+from amrdock.localization.calibrate import (
+    Calibration,
+    ParamWarning,
+    calibrate_log,
+    check_min_score,
+    check_params,
+    param_overrides,
+)
 from amrdock.localization.carmen import CarmenLog, LaserRecord, match_scans, read_carmen
 from amrdock.localization.params import LaserModelType, RobotModelType
 from amrdock.maps.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
@@ -45,7 +55,9 @@ from amrdock.stack.config import load_stack_config
 __all__ = [
     "CSAIL_AMCL_OVERRIDES",
     "CSAIL_NEO_OVERRIDES",
+    "RunCalibration",
     "build_reference_map",
+    "calibrate_run",
     "csail_params",
     "csail_rows",
     "estimate_odom_time_offset",
@@ -55,6 +67,7 @@ __all__ = [
     "run_csail_experiment",
     "run_csail_trial",
     "start_score",
+    "write_params_file",
 ]
 
 F64 = NDArray[np.float64]
@@ -233,6 +246,92 @@ def start_score(
         if len(scores) >= scans:
             break
     return float(np.median(scores)) if scores else math.nan
+
+
+@dataclass(frozen=True, slots=True)
+class RunCalibration:
+    """What ``amrdock localize`` measured on a log before localizing: the odometry
+    calibration, the scan matcher's score at the initial pose (``nan`` without one), the
+    warnings for the configured parameters and the parameter changes that fit the log."""
+
+    calibration: Calibration
+    start_score: float
+    warnings: tuple[ParamWarning, ...]
+    overrides: dict[str, dict[str, float | bool]]
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready."""
+        return {
+            "calibration": self.calibration.as_dict(),
+            "start_score": None if math.isnan(self.start_score) else self.start_score,
+            "warnings": [w.message for w in self.warnings],
+            "fitted_params": self.overrides,
+        }
+
+
+def calibrate_run(
+    log: str | Path | CarmenLog,
+    *,
+    map_yaml: str | Path | OccupancyGrid | None = None,
+    reference: str | Path | CarmenLog | None = None,
+    params_file: str | Path | None = None,
+    odom_time_offset_s: float = 0.0,
+    seed: int = 0,
+) -> RunCalibration:
+    """Calibrate the odometry of ``log`` (:func:`~amrdock.localization.calibrate.calibrate_log`)
+    and check the parameters of ``params_file`` (both localizers) and the latency
+    compensation ``odom_time_offset_s`` against it. With a map and a reference (whose
+    first paired pose is the initial pose), also the scan matcher's start score and its
+    ``min_score``."""
+    raw = log if isinstance(log, CarmenLog) else read_carmen(log)
+    config = load_stack_config(params_file)
+    neo, amcl = config.neo_localization2_node, config.amcl
+    cal = calibrate_log(raw, seed=seed)
+    warnings = check_params(cal, neo=neo, amcl=amcl, odom_time_offset_s=odom_time_offset_s)
+    score = math.nan
+    if map_yaml is not None:
+        grid = map_yaml if isinstance(map_yaml, OccupancyGrid) else load_map(map_yaml)
+        ref = reference if isinstance(reference, CarmenLog) or reference is None else read_carmen(reference)
+        pairs = _pair_with_reference(raw, ref)
+        start: SE2 | None = None
+        first = 0
+        if ref is not None and pairs:
+            first = min(pairs)
+            start = ref.lasers[pairs[first]].laser_pose * raw.lasers[first].laser_in_base.inverse()
+        if start is not None:
+            score = start_score(raw, grid, neo, start, first_index=first)
+            w = check_min_score(neo.min_score, score)
+            if w is not None:
+                warnings.append(w)
+    overrides = param_overrides(cal, neo=neo, amcl=amcl, start_score=None if math.isnan(score) else score)
+    return RunCalibration(cal, score, tuple(warnings), overrides)
+
+
+def write_params_file(
+    overrides: Mapping[str, Mapping[str, float | bool]],
+    out: str | Path,
+    *,
+    base: str | Path | None = None,
+    header: str = "",
+) -> Path:
+    """Write a ROS 2 parameter file: ``base`` (a file or built-in id; ``None``: only the
+    changes, the rest defaults) with ``overrides`` (node -> key -> value) on top, and
+    ``header`` as leading comment lines. The result is loaded back (validated) before
+    returning its path."""
+    raw: dict[str, Any] = {}
+    if base is not None:
+        data, _ = read_builtin_or_file(base, "params", "parameter")
+        raw = dict(data or {})
+    for node, keys in overrides.items():
+        section = raw.setdefault(node, {}).setdefault("ros__parameters", {})
+        for k, v in keys.items():
+            section[k] = v
+    p = Path(out)
+    lines = [f"# {line}" if line else "#" for line in header.splitlines()]
+    text = "\n".join(lines) + ("\n" if lines else "") + yaml.safe_dump(raw, sort_keys=False)
+    p.write_text(text, encoding="utf-8")
+    load_stack_config(p)
+    return p
 
 
 def _pose_list(p: SE2) -> list[float]:
