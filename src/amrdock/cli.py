@@ -317,9 +317,13 @@ def _cmd_localize(a: argparse.Namespace) -> int:
             "<command line>", "--odom-time-offset", f"must be finite (got {a.odom_time_offset})"
         )
     if (a.map is None) != (a.json is None):
-        raise ConfigError("<command line>", "--json" if a.map is not None else "--map", "--map and --json go together")
+        raise ConfigError(
+            "<command line>", "--json" if a.map is not None else "--map", "--map and --json go together"
+        )
     if a.no_calibrate and (a.apply or a.write_params is not None):
-        raise ConfigError("<command line>", "--no-calibrate", "--apply and --write-params need the calibration")
+        raise ConfigError(
+            "<command line>", "--no-calibrate", "--apply and --write-params need the calibration"
+        )
     if a.map is None and a.no_calibrate:
         raise ConfigError("<command line>", "--map", "nothing to do: give --map and --json, or calibrate")
     if a.json is not None:
@@ -330,7 +334,12 @@ def _cmd_localize(a: argparse.Namespace) -> int:
     report = None
     if not a.no_calibrate:
         report = calibrate_run(
-            a.carmen, map_yaml=a.map, reference=a.reference, params_file=a.params, odom_time_offset_s=offset, seed=a.seed
+            a.carmen,
+            map_yaml=a.map,
+            reference=a.reference,
+            params_file=a.params,
+            odom_time_offset_s=offset,
+            seed=a.seed,
         )
         print(report.calibration.summary())
         if report.start_score == report.start_score:  # not nan

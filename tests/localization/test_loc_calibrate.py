@@ -19,7 +19,9 @@ from amrdock.eval.bench_realdata import (
     run_realdata_trial,
     thin_by_motion,
 )
-from amrdock.eval.localize_carmen import estimate_odom_time_offset, write_params_file
+from amrdock.eval.localize_carmen import build_reference_map, estimate_odom_time_offset, write_params_file
+from amrdock.geometry.se2 import SE2
+from amrdock.localization import LOCALIZERS, Observation
 from amrdock.localization.calibrate import (
     calibrate,
     calibrate_log,
@@ -28,12 +30,12 @@ from amrdock.localization.calibrate import (
     match_scan_pair,
     param_overrides,
 )
-from amrdock.localization.carmen import read_carmen
+from amrdock.localization.carmen import CarmenLog, LaserRecord, read_carmen
 from amrdock.localization.observation import BeamSet
-from amrdock.geometry.se2 import SE2
 from amrdock.localization.params import AmclParams, NeoLocalizationParams
 from amrdock.stack.config import load_stack_config
 from conftest import testdata as shared_testdata
+
 
 def _clouds(log: SynthLog) -> list[np.ndarray]:
     out = []
@@ -126,7 +128,9 @@ def test_fitted_parameter_file_round_trips(synth_cal, tmp_path: Path) -> None:  
     assert check_params(synth_cal, neo=neo, amcl=cfg.amcl) == []
 
 
-def test_cli_warns_writes_params_and_is_quiet_with_them(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_cli_warns_writes_params_and_is_quiet_with_them(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     log = write_carmen(make_log(scale=1.03, latency_s=0.05, duration_s=30.0), tmp_path / "synth.clf")
     out = tmp_path / "fitted.yaml"
     assert main(["localize", "--carmen", str(log), "--write-params", str(out)]) == 0
@@ -176,7 +180,7 @@ def test_fitted_neo_params_raise_only_what_is_too_small(synth_cal) -> None:  # t
 def test_latency_on_the_raw_csail_log_agrees_with_the_reference_estimate() -> None:
     d = shared_testdata("mit_csail_2d")
     raw, ref = read_carmen(d / "mit-csail.clf"), read_carmen(d / "csail-corrected.log.gz")
-    cal = calibrate_log(raw, indices=range(0, 700))
+    cal = calibrate_log(raw, indices=range(700))
     by_ref = estimate_odom_time_offset(raw, ref, range(0, 406, 2))
     assert cal.latency_s.value == pytest.approx(by_ref, abs=max(0.04, 3 * cal.latency_s.std))
     assert cal.latency_s.value < -0.05
@@ -187,8 +191,6 @@ def test_calibration_recovers_the_degradation_of_a_corrected_log() -> None:
     truth = np.array([r.laser_pose.as_array() for r in ref.lasers[:300]])
     keep = thin_by_motion(truth)
     odo = degrade_odometry(truth[keep], OdomDegradation(), seed=1)
-    from amrdock.localization.carmen import CarmenLog  # noqa: PLC0415
-
     recs = tuple(
         replace(ref.lasers[k], stamp_s=float(i), odom_pose=SE2(*o), laser_pose=SE2(*o))
         for i, (k, o) in enumerate(zip(keep, odo, strict=True))
@@ -208,3 +210,45 @@ def test_short_corrected_log_protocol_run() -> None:
     assert np.percentile(e, 95) < 0.3
     assert res["fitted"]["search_every_update"] == 1.0 and res["warnings"]
     assert np.percentile(np.asarray(thesis["errors_m"]), 95) > np.percentile(e, 95)
+
+
+def _synth_records(log: SynthLog, poses: np.ndarray, idx: list[int]) -> list[LaserRecord]:
+    return [
+        LaserRecord("FLASER", float(i), log.ranges[k], -math.pi / 2, math.pi / (log.ranges.shape[1] - 1), 81.0,
+                    SE2(*poses[j]), SE2(*poses[j]), 0)
+        for j, (i, k) in enumerate(zip(range(len(idx)), idx, strict=True))
+    ]  # fmt: skip
+
+
+@pytest.mark.parametrize("every", [True, False])
+def test_search_every_update_keeps_track_of_odometry_read_every_metre(every: bool) -> None:
+    log = make_log(scale=1.0, latency_s=0.0, duration_s=60.0)
+    keep = thin_by_motion(log.truth)  # about 1 m between readings
+    truth = log.truth[keep]
+    grid = build_reference_map(_synth_records(log, truth, keep))
+    odo = degrade_odometry(truth, OdomDegradation(0.05, math.radians(4.0), 0.0, 0.0, 0.0), seed=0)
+    recs = _synth_records(log, odo, keep)
+    cal = calibrate_log(CarmenLog("synth", {}, (), tuple(recs)))
+    params = replace(fitted_neo_params(cal, start_score=0.23), search_every_update=every)
+    loc = LOCALIZERS["scan_matcher"](grid, params, np.random.default_rng(0))
+    loc.set_initial_pose(SE2(*truth[0]), np.diag([1e-4, 1e-4, 1e-4]))
+    errs = []
+    for r, t in zip(recs, truth, strict=True):
+        loc.update(Observation(r.stamp_s, (r.beams(),)), r.odom_pose)
+        p = loc.map_to_odom * r.odom_pose
+        errs.append(math.hypot(p.x - t[0], p.y - t[1]))
+    p95 = float(np.percentile(errs, 95))
+    if every:
+        assert p95 < 0.3  # the 1D modes of this plain room leave the along-wall error to odometry
+    else:
+        assert p95 > 1.0  # the solver's own basin does not reach 5 cm + 4 deg per update
+
+
+def test_bench_realdata_without_the_data_is_a_clear_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    code = main(["bench", "realdata", "--data", str(tmp_path), "--json", str(tmp_path / "r.json")])
+    assert code != 0
+    err = capsys.readouterr().err
+    assert "--data" in err and "mit_csail_2d" in err and "radish_corrected_logs" in err
+    assert not (tmp_path / "r.trials.jsonl").exists()

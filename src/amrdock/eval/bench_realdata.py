@@ -52,6 +52,7 @@ from amrdock.localization.calibrate import (
 )
 from amrdock.localization.carmen import CarmenLog, LaserRecord, match_scans, read_carmen
 from amrdock.localization.params import NeoLocalizationParams
+from amrdock.maps.grid import OccupancyGrid
 
 __all__ = [
     "CORRECTED_LOGS",
@@ -98,7 +99,10 @@ def thin_by_motion(poses: F64, *, min_d_m: float = 1.0, min_a_rad: float = math.
     keep = [0]
     for i in range(1, poses.shape[0]):
         last = poses[keep[-1]]
-        if math.hypot(*(poses[i, :2] - last[:2])) >= min_d_m or abs(wrap_angle(poses[i, 2] - last[2])) >= min_a_rad:
+        if (
+            math.hypot(*(poses[i, :2] - last[:2])) >= min_d_m
+            or abs(wrap_angle(poses[i, 2] - last[2])) >= min_a_rad
+        ):
             keep.append(i)
     return keep
 
@@ -173,7 +177,8 @@ def _thinned_raw(raw: CarmenLog, ref: CarmenLog, even: set[int], offset_s: float
         raw = replace(
             raw,
             lasers=tuple(
-                replace(r, odom_pose=o, laser_pose=o * r.laser_in_base) for r, o in zip(raw.lasers, odom, strict=True)
+                replace(r, odom_pose=o, laser_pose=o * r.laser_in_base)
+                for r, o in zip(raw.lasers, odom, strict=True)
             ),
         )
     pairs = match_scans(raw.lasers, ref.lasers)
@@ -196,7 +201,7 @@ def _thinned_raw(raw: CarmenLog, ref: CarmenLog, even: set[int], offset_s: float
 
 def _run(
     log: CarmenLog,
-    grid: Any,
+    grid: OccupancyGrid,
     ref: CarmenLog,
     params: NeoLocalizationParams,
     *,
@@ -258,7 +263,9 @@ def run_realdata_trial(
         logs = {"fitted": log, "thesis": log}
         protocol = "corrected_degraded"
     else:
-        raise ConfigError("<realdata>", "log", f"unknown log {log_name!r} (known: {', '.join(REALDATA_LOGS)})")
+        raise ConfigError(
+            "<realdata>", "log", f"unknown log {log_name!r} (known: {', '.join(REALDATA_LOGS)})"
+        )
     res = _resolution(map_scans)
     grid = build_reference_map(map_scans, resolution_m=res)
     start, first = _start_pose(logs["fitted"], ref)
@@ -269,7 +276,10 @@ def run_realdata_trial(
     if w_score is not None:
         warnings.append(w_score.message)
     steps = np.diff(np.array([r.odom_pose.as_array() for r in logs["fitted"].lasers])[:, :2], axis=0)
-    variants = {name: _run(logs[name], grid, ref, p, seed=seed) for name, p in (("fitted", fitted), ("thesis", thesis))}
+    variants = {
+        name: _run(logs[name], grid, ref, p, seed=seed)
+        for name, p in (("fitted", fitted), ("thesis", thesis))
+    }
     return {
         "protocol": protocol,
         "log": log_name,
@@ -279,7 +289,8 @@ def run_realdata_trial(
         "calibration": cal.as_dict(),
         "start_score": score,
         "fitted": {
-            k: float(getattr(fitted, k)) for k in (*required_params(cal)["neo_localization2_node"], "min_score")
+            k: float(getattr(fitted, k))
+            for k in (*required_params(cal)["neo_localization2_node"], "min_score")
         },
         "warnings": warnings,
         "variants": variants,
@@ -310,7 +321,9 @@ def realdata_rows(
                 pos.extend(e.tolist())
                 yaw.extend(v["errors_yaw_deg"])
                 upd.extend(v["update_times_ms"])
-                per_seed.append({"seed": seed + k, "pos_p95_cm": float(np.percentile(e, 95)) if e.size else None})
+                per_seed.append(
+                    {"seed": seed + k, "pos_p95_cm": float(np.percentile(e, 95)) if e.size else None}
+                )
             rows.append(
                 {
                     "condition": first["protocol"],
@@ -326,7 +339,9 @@ def realdata_rows(
                     "yaw_err_deg": distribution([abs(y) for y in yaw]),
                     "update_ms": distribution(upd),
                     "per_seed": per_seed,
-                    "target_met": all(s["pos_p95_cm"] is not None and s["pos_p95_cm"] <= 30.0 for s in per_seed),
+                    "target_met": all(
+                        s["pos_p95_cm"] is not None and s["pos_p95_cm"] <= 30.0 for s in per_seed
+                    ),
                     "calibration": first["calibration"] if variant == "fitted" else None,
                     "params": first["fitted"] if variant == "fitted" else None,
                 }

@@ -599,7 +599,10 @@ def _realdata_units(config: RunConfig) -> list[tuple[str, int]]:
 
 def _realdata_check(config: RunConfig) -> None:
     data = Path(config.data or ".")
-    need = [data / "mit_csail_2d" / "mit-csail.clf", data / "radish_corrected_logs" / "intel-corrected.log.gz"]
+    need = [
+        data / "mit_csail_2d" / "mit-csail.clf",
+        data / "radish_corrected_logs" / "intel-corrected.log.gz",
+    ]
     if not all(p.is_file() for p in need):
         raise ConfigError(
             str(data), "--data", "needs the testdata folder with mit_csail_2d/ and radish_corrected_logs/"

@@ -27,6 +27,7 @@ import numpy as np
 import yaml
 from numpy.typing import NDArray
 
+from amrdock.config._validate import read_builtin_or_file
 from amrdock.errors import ConfigError
 from amrdock.eval.stats import distribution
 from amrdock.geometry.se2 import SE2, wrap_angle
@@ -37,7 +38,6 @@ from amrdock.localization import (
     NeoLocalizationParams,
     Observation,
 )
-from amrdock.config._validate import read_builtin_or_file
 from amrdock.localization.calibrate import (
     Calibration,
     ParamWarning,

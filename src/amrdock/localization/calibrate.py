@@ -56,9 +56,9 @@ __all__ = [
     "calibrate",
     "calibrate_log",
     "check_min_score",
-    "param_overrides",
     "check_params",
     "match_scan_pair",
+    "param_overrides",
     "required_params",
 ]
 
@@ -251,6 +251,7 @@ def _latency(
     m_yaw: F64,
     odom_t: F64,
     odom_xyth: F64,
+    *,
     search_s: tuple[float, float],
     step_s: float,
     rng: np.random.Generator,
@@ -351,9 +352,9 @@ def calibrate(
             np.where(good, matched[:, 2], np.nan),
             odom_t,
             xyth,
-            latency_search_s,
-            latency_step_s,
-            rng,
+            search_s=latency_search_s,
+            step_s=latency_step_s,
+            rng=rng,
         )
         if math.isnan(latency.value):
             lat_note = "too little rotation"
@@ -524,24 +525,26 @@ def _sd(e: Estimate) -> float:
 def required_params(cal: Calibration) -> dict[str, dict[str, float]]:
     """The localizer noise the calibration implies, per node section.
 
-    * ``neo_localization2_node``: ``odometry_std_xy`` (per metre) >= the translation
-      scale error plus 2 sigma of the random part; ``odometry_std_yaw`` (per radian)
-      >= the rotation scale error plus 2 sigma; neo's covariance and seed spread have
-      no yaw term per metre, so the yaw drift per update (drift x median step plus
-      2 sigma of the random yaw) sets ``min_sample_std_yaw`` and the translation error
-      per update ``min_sample_std_xy``; the correlative search windows cover 3x the
-      per-update error.
-      ``update_gain`` >= the steady-state gain ``e^2 / (e^2 + r^2)`` of the translation
-  error of one update ``e`` against the scan matches' own error ``r``;
-  ``search_every_update`` (1 = true) when 3x the error of one update exceeds the
-  solver's basin (8 cm of position, or of yaw at 5 m range).
-* ``amcl``: nav2's alphas are variances per squared motion: ``alpha3`` (trans<-trans)
-      = (translation error per metre)^2, ``alpha2`` (rot<-trans) = (yaw drift +
-      2 sigma random, rad per metre)^2, ``alpha1`` (rot<-rot) = (rotation error)^2.
+        * ``neo_localization2_node``: ``odometry_std_xy`` (per metre) >= the translation
+          scale error plus 2 sigma of the random part; ``odometry_std_yaw`` (per radian)
+          >= the rotation scale error plus 2 sigma; neo's covariance and seed spread have
+          no yaw term per metre, so the yaw drift per update (drift x median step plus
+          2 sigma of the random yaw) sets ``min_sample_std_yaw`` and the translation error
+          per update ``min_sample_std_xy``; the correlative search windows cover 3x the
+          per-update error.
+          ``update_gain`` >= the steady-state gain ``e^2 / (e^2 + r^2)`` of the translation
+      error of one update ``e`` against the scan matches' own error ``r``;
+      ``search_every_update`` (1 = true) when 3x the error of one update exceeds the
+      solver's basin (8 cm of position, or of yaw at 5 m range).
+    * ``amcl``: nav2's alphas are variances per squared motion: ``alpha3`` (trans<-trans)
+          = (translation error per metre)^2, ``alpha2`` (rot<-trans) = (yaw drift +
+          2 sigma random, rad per metre)^2, ``alpha1`` (rot<-rot) = (rotation error)^2.
     """
     e_xy = abs(_val(cal.trans_scale, 1.0) - 1.0) + _K_SIGMA * _val(cal.trans_noise_per_m)
     e_xy = e_xy + _K_SIGMA * _sd(cal.trans_scale)
-    e_rot = abs(_val(cal.rot_scale, 1.0) - 1.0) + _K_SIGMA * (_val(cal.rot_noise_per_rad) + _sd(cal.rot_scale))
+    e_rot = abs(_val(cal.rot_scale, 1.0) - 1.0) + _K_SIGMA * (
+        _val(cal.rot_noise_per_rad) + _sd(cal.rot_scale)
+    )
     e_rot = min(e_rot, 0.5)
     e_drift = abs(_val(cal.yaw_drift_rad_per_m)) + _K_SIGMA * (
         _val(cal.yaw_noise_per_m) + _sd(cal.yaw_drift_rad_per_m)
