@@ -213,11 +213,12 @@ def test_short_corrected_log_protocol_run() -> None:
 
 
 def _synth_records(log: SynthLog, poses: np.ndarray, idx: list[int]) -> list[LaserRecord]:
+    """Laser records of the scans ``idx`` of ``log`` at ``poses`` (one second apart)."""
+    inc = math.pi / (log.ranges.shape[1] - 1)
     return [
-        LaserRecord("FLASER", float(i), log.ranges[k], -math.pi / 2, math.pi / (log.ranges.shape[1] - 1), 81.0,
-                    SE2(*poses[j]), SE2(*poses[j]), 0)
-        for j, (i, k) in enumerate(zip(range(len(idx)), idx, strict=True))
-    ]  # fmt: skip
+        LaserRecord("FLASER", float(j), log.ranges[k], -math.pi / 2, inc, 81.0, SE2(*p), SE2(*p), 0)
+        for j, (k, p) in enumerate(zip(idx, poses, strict=True))
+    ]
 
 
 @pytest.mark.parametrize("every", [True, False])
