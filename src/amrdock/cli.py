@@ -346,7 +346,9 @@ def _cmd_localize(a: argparse.Namespace) -> int:
             print(f"  scan matcher score at the initial pose: {report.start_score:.3f}")
         for w in report.warnings:
             print(f"WARNING: {w.message}", file=sys.stderr)
-        if not report.warnings:
+        if not report.calibration.ok:
+            print("no odometry calibration: too few scan pairs matched (no parameter checked)")
+        elif not report.warnings:
             print("the parameters fit the log")
         lat = report.calibration.latency_s.value
         header = (

@@ -286,12 +286,15 @@ def calibrate_run(
     raw = log if isinstance(log, CarmenLog) else read_carmen(log)
     config = load_stack_config(params_file)
     neo, amcl = config.neo_localization2_node, config.amcl
+    # every input is read (and checked) before the calibration runs
+    grid = None
+    if map_yaml is not None:
+        grid = map_yaml if isinstance(map_yaml, OccupancyGrid) else load_map(map_yaml)
+    ref = reference if isinstance(reference, CarmenLog) or reference is None else read_carmen(reference)
     cal = calibrate_log(raw, seed=seed)
     warnings = check_params(cal, neo=neo, amcl=amcl, odom_time_offset_s=odom_time_offset_s)
     score = math.nan
-    if map_yaml is not None:
-        grid = map_yaml if isinstance(map_yaml, OccupancyGrid) else load_map(map_yaml)
-        ref = reference if isinstance(reference, CarmenLog) or reference is None else read_carmen(reference)
+    if grid is not None:
         pairs = _pair_with_reference(raw, ref)
         start: SE2 | None = None
         first = 0

@@ -180,9 +180,15 @@ class Calibration:
     latency_note: str = ""
     notes: tuple[str, ...] = field(default_factory=tuple)
 
+    @property
+    def ok(self) -> bool:
+        """Whether enough scan pairs matched for the scale and noise figures."""
+        return not math.isnan(self.trans_scale.value)
+
     def as_dict(self) -> dict[str, object]:
         """JSON-ready."""
         return {
+            "ok": self.ok,
             "pairs": self.pairs,
             "pairs_used": self.pairs_used,
             "latency_s": self.latency_s.as_dict(),
@@ -213,6 +219,7 @@ class Calibration:
             lat += f" ({self.latency_note})"
         ts = Estimate(self.trans_scale.value - 1.0, self.trans_scale.std)
         rs = Estimate(self.rot_scale.value - 1.0, self.rot_scale.std)
+        notes = [f"  note: {n}" for n in self.notes]
         return "\n".join(
             [
                 f"odometry calibration from {self.pairs_used} of {self.pairs} scan pairs"
@@ -225,6 +232,7 @@ class Calibration:
                 f" yaw {pm(self.yaw_noise_per_m, 180.0 / math.pi)} deg per metre"
                 f" and {pm(self.rot_noise_per_rad, 100.0)} % of the rotation;"
                 f" scan-to-scan match {pm(self.match_noise_m, 100.0)} cm",
+                *notes,
             ]
         )
 
@@ -366,7 +374,7 @@ def calibrate(
     step_rad = float(np.median(np.abs(o[:, 2])))
     # 3. robust regressions (outliers: residuals beyond 4 scaled MADs, twice)
     use = good.copy()
-    for _ in range(2):
+    for _ in range(2 if int(good.sum()) >= 5 else 0):
         ts_v = _scale(o[use], m[use], np.ones((1, int(use.sum()))))[0]
         res = np.hypot(*(o[:, :2] - ts_v * m[:, :2]).T)
         res = np.where(good, res, np.inf)
@@ -610,7 +618,7 @@ def param_overrides(
     for node, params in (("neo_localization2_node", neo), ("amcl", amcl)):
         over: dict[str, float | bool] = {}
         for key, need in req[node].items():
-            if float(getattr(params, key)) < need:
+            if cal.ok and float(getattr(params, key)) < need:
                 over[key] = bool(need) if key == "search_every_update" else need
         out[node] = over
     n = out["neo_localization2_node"]
@@ -659,7 +667,7 @@ def check_params(
     out: list[ParamWarning] = []
     req = required_params(cal)
     for node, params in (("neo_localization2_node", neo), ("amcl", amcl)):
-        if params is None:
+        if params is None or not cal.ok:
             continue
         for key, need in req[node].items():
             have = float(getattr(params, key))
