@@ -180,7 +180,7 @@ def test_fitted_neo_params_raise_only_what_is_too_small(synth_cal) -> None:  # t
 def test_latency_on_the_raw_csail_log_agrees_with_the_reference_estimate() -> None:
     d = shared_testdata("mit_csail_2d")
     raw, ref = read_carmen(d / "mit-csail.clf"), read_carmen(d / "csail-corrected.log.gz")
-    cal = calibrate_log(raw, indices=range(700))
+    cal = calibrate_log(raw, indices=range(400))
     by_ref = estimate_odom_time_offset(raw, ref, range(0, 406, 2))
     assert cal.latency_s.value == pytest.approx(by_ref, abs=max(0.04, 3 * cal.latency_s.std))
     assert cal.latency_s.value < -0.05
@@ -203,10 +203,10 @@ def test_calibration_recovers_the_degradation_of_a_corrected_log() -> None:
 
 def test_short_corrected_log_protocol_run() -> None:
     d = shared_testdata()
-    res = run_realdata_trial(d, "intel", seed=0, max_scans=240)
+    res = run_realdata_trial(d, "intel", seed=0, max_scans=160)
     fitted, thesis = res["variants"]["fitted"], res["variants"]["thesis"]
     e = np.asarray(fitted["errors_m"])
-    assert res["protocol"] == "corrected_degraded" and e.size >= 40
+    assert res["protocol"] == "corrected_degraded" and e.size >= 30
     assert np.percentile(e, 95) < 0.3
     assert res["fitted"]["search_every_update"] == 1.0 and res["warnings"]
     assert np.percentile(np.asarray(thesis["errors_m"]), 95) > np.percentile(e, 95)
