@@ -87,17 +87,21 @@ def match_scan_pair(
     *,
     iterations: int = 30,
     max_dist_m: float = 0.5,
-    min_dist_m: float = 0.05,
+    min_dist_m: float = 0.15,
+    overlap_m: float = 0.3,
 ) -> tuple[SE2, float, float]:
     """Point-to-line ICP of the scan ``cur`` against ``ref`` (both ``(N, 2)``, m, own frames).
 
     Finds ``T`` (the pose of ``cur``'s frame in ``ref``'s frame, i.e. the increment
     ``pose_ref^-1 * pose_cur``) with ``T * cur ~ ref``, starting from ``init``. The
-    correspondence gate shrinks from ``max_dist_m`` to ``min_dist_m``.
+    correspondence gate (nearest-point distance) shrinks from ``max_dist_m`` to
+    ``min_dist_m``; residuals are point-to-line, so the gate only has to exceed the
+    beam spacing on far surfaces.
 
     Returns:
-        ``(T, rms_m, inlier_fraction)``: the increment, the RMS point-to-line distance
-        of the final inliers and the fraction of ``cur`` points that found a partner.
+        ``(T, rms_m, overlap)``: the increment, the weighted RMS point-to-line distance
+        of the final correspondences and the fraction of ``cur`` points within
+        ``overlap_m`` of a ``ref`` point at ``T``.
     """
     if ref.shape[0] < 10 or cur.shape[0] < 10:
         return init, math.inf, 0.0
@@ -105,7 +109,7 @@ def match_scan_pair(
     nrm, flat = _normals(ref, tree)
     x, y, th = init.x, init.y, init.yaw
     gate = max_dist_m
-    rms, frac = math.inf, 0.0
+    rms = math.inf
     for it in range(iterations):
         c, s = math.cos(th), math.sin(th)
         p = cur @ np.array([[c, s], [-s, c]]) + np.array([x, y])
@@ -125,7 +129,6 @@ def match_scan_pair(
         dx = -np.linalg.solve(h, g)
         x, y, th = x + float(dx[0]), y + float(dx[1]), th + float(dx[2])
         rms = float(np.sqrt(np.sum(w * r * r) / max(float(np.sum(w)), 1e-12)))
-        frac = float(ok.mean())
         small = abs(dx[0]) + abs(dx[1]) < 1e-4 and abs(dx[2]) < 1e-5
         if small:
             if gate <= min_dist_m:
@@ -133,6 +136,9 @@ def match_scan_pair(
             gate = max(min_dist_m, 0.5 * gate)
         elif it > iterations // 2:
             gate = max(min_dist_m, 0.7 * gate)
+    c, s = math.cos(th), math.sin(th)
+    d, _ = tree.query(cur @ np.array([[c, s], [-s, c]]) + np.array([x, y]), distance_upper_bound=overlap_m)
+    frac = float(np.isfinite(d).mean())
     return SE2(x, y, wrap_angle(th)), rms, frac
 
 
