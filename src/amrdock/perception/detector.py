@@ -49,6 +49,7 @@ import numpy as np
 import pupil_apriltags
 from numpy.typing import NDArray
 
+from amrdock.perception.camera import PinholeCamera
 from amrdock.perception.errors import DetectorError, RegistryError
 from amrdock.perception.markers import aruco_dictionary, marker_bits
 from amrdock.perception.refine import refine_corners_edges
@@ -64,6 +65,7 @@ __all__ = [
     "MarkerDetector",
     "OpenCVDetector",
     "Roi",
+    "for_camera",
     "make_detector",
     "to_gray",
 ]
@@ -326,10 +328,17 @@ class AprilTag3Detector:
 class EdgeRefinedDetector:
     """Any detector's corners refined by edge-line fitting (:mod:`amrdock.perception.refine`)."""
 
-    def __init__(self, inner: MarkerDetector, *, name: str) -> None:
+    def __init__(self, inner: MarkerDetector, *, name: str, camera: PinholeCamera | None = None) -> None:
+        """``camera``: the calibrated camera, so that edges are fitted in its ideal pixels
+        through lens distortion (``None``: straight in the image, a pinhole camera)."""
         self._inner = inner
         self._name = name
         self._cells = marker_bits(inner.dictionary) + 2
+        self.camera = camera
+
+    def with_camera(self, camera: PinholeCamera) -> EdgeRefinedDetector:
+        """The same detector refining through ``camera``'s distortion."""
+        return EdgeRefinedDetector(self._inner, name=self._name, camera=camera)
 
     @property
     def name(self) -> str:
@@ -343,7 +352,9 @@ class EdgeRefinedDetector:
         found = self._inner.detect(gray, roi)
         if not found:
             return ()
-        refined = refine_corners_edges(gray, np.stack([d.corners_px for d in found]), cells=self._cells)
+        refined = refine_corners_edges(
+            gray, np.stack([d.corners_px for d in found]), cells=self._cells, camera=self.camera
+        )
         return tuple(Detection(d.marker_id, refined[i], d.dictionary) for i, d in enumerate(found))
 
 
@@ -412,6 +423,14 @@ class DetectorRegistry(Mapping[str, DetectorFactory]):
 
     def __len__(self) -> int:
         return len(self._items)
+
+
+def for_camera(detector: MarkerDetector, camera: PinholeCamera) -> MarkerDetector:
+    """``detector`` made aware of ``camera``'s lens distortion where it models edges
+    (:class:`EdgeRefinedDetector`); other detectors and distortion-free cameras: unchanged."""
+    if camera.distorted and isinstance(detector, EdgeRefinedDetector):
+        return detector.with_camera(camera)
+    return detector
 
 
 def make_detector(

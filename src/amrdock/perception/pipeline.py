@@ -31,6 +31,7 @@ from amrdock.perception.detector import (
     Detection,
     DetectorFactory,
     MarkerDetector,
+    for_camera,
     make_detector,
     to_gray,
 )
@@ -97,7 +98,8 @@ class MarkerDockPipeline:
         self.optical_in_base = optical_in_base
         dictionaries = sorted({m.dictionary for m in dock_type.markers})
         self.detectors: dict[str, MarkerDetector] = {
-            d: make_detector(self.params.detector, d, registry=registry) for d in dictionaries
+            d: for_camera(make_detector(self.params.detector, d, registry=registry), camera)
+            for d in dictionaries
         }
         self.trackers = {
             d: RoiTracker(det, margin_frac=self.params.roi_margin_frac) for d, det in self.detectors.items()

@@ -24,8 +24,12 @@ to sub-pixel precision and intersects the four fitted lines:
 On rendered frames (``amrdock.eval.corner_study``) this gives a median
 corner error of about 0.03 px against about 0.2 px for tuned
 ``CORNER_REFINE_SUBPIX`` and 0.15 px for AprilTag 3. Under perspective a
-straight edge stays straight, so the fit is exact for a pinhole camera
-(undistort the image for a strongly distorting lens). Corners keep the
+straight edge stays straight, so the fit is exact for a pinhole camera.
+Through a distorting lens the edges are curves: given the calibrated
+``camera``, the whole fit runs in *ideal* (undistorted) pixels — the profiles
+are laid out across the straight ideal edges and sampled in the image at their
+distorted positions, and the corners are distorted back at the end — so a
+wide-angle lens costs no accuracy and no image undistortion. Corners keep the
 detector convention (OpenCV pixel centres, TL, TR, BR, BL).
 """
 
@@ -34,6 +38,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 from numpy.typing import NDArray
+
+from amrdock.perception.camera import PinholeCamera
 
 __all__ = ["refine_corners_edges"]
 
@@ -71,8 +77,11 @@ def _fit_lines(pts: F64, valid: NDArray[np.bool_]) -> tuple[F64, NDArray[np.bool
     return np.concatenate([normal, -c[..., None]], axis=2), ok
 
 
-def _one_pass(gray: NDArray[np.uint8], corners: F64, cells: int) -> tuple[F64, NDArray[np.bool_]]:
-    """One refinement of corners ``(M, 4, 2)``; returns new corners and a per-marker success flag."""
+def _one_pass(
+    gray: NDArray[np.uint8], corners: F64, cells: int, lens: PinholeCamera | None
+) -> tuple[F64, NDArray[np.bool_]]:
+    """One refinement of corners ``(M, 4, 2)`` (ideal pixels of ``lens``, or image pixels without
+    one); returns new corners and a per-marker success flag."""
     m = corners.shape[0]
     side = np.roll(corners, -1, axis=1) - corners  # side k: corner k -> corner k+1
     length = np.linalg.norm(side, axis=2)  # (M, 4)
@@ -94,7 +103,8 @@ def _one_pass(gray: NDArray[np.uint8], corners: F64, cells: int) -> tuple[F64, N
     t = np.linspace(_T_RANGE[0], _T_RANGE[1], n_t)
     base = corners[:, :, None, :] + t[None, None, :, None] * side[:, :, None, :]  # (M, 4, T, 2)
     samples = base[:, :, :, None, :] + offsets[:, None, None, :, None] * normal[:, :, None, None, :]
-    flat = samples.reshape(-1, n_s, 2).astype(np.float32)  # 2-D maps: remap caps each side at 32767
+    where = samples if lens is None else lens.distort_px(samples)  # image pixels of the samples
+    flat = where.reshape(-1, n_s, 2).astype(np.float32)  # 2-D maps: remap caps each side at 32767
     prof = cv2.remap(gray, flat[..., 0], flat[..., 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
     prof = np.asarray(prof, dtype=np.float64).reshape(m, 4, n_t, n_s)
     n_end = max(1, n_s // 4)
@@ -129,6 +139,7 @@ def refine_corners_edges(
     cells: int,
     iterations: int = 2,
     max_shift_px: float = 2.0,
+    camera: PinholeCamera | None = None,
 ) -> F64:
     """Refined corners of one ``(4, 2)`` or several ``(M, 4, 2)`` markers (same shape out).
 
@@ -136,16 +147,21 @@ def refine_corners_edges(
     OpenCV convention); ``cells`` marker side in cells including the black
     border (``bits + 2``). A marker whose refinement fails, or whose corners
     would move more than ``max_shift_px``, keeps its input corners.
+    ``camera``: the calibrated camera; with distortion the edges are fitted as
+    straight lines in its ideal pixels (see the module docstring).
     """
     c_in = np.asarray(corners_px, dtype=np.float64)
     c0 = c_in.reshape(-1, 4, 2)
     if c0.shape[0] == 0:
         return c_in.copy()
-    c = c0
+    lens = camera if camera is not None and camera.distorted else None
+    c = c0 if lens is None else lens.undistort_px(c0.reshape(-1, 2)).reshape(c0.shape)
     ok = np.ones(c0.shape[0], dtype=bool)
     for _ in range(iterations):
-        c, step_ok = _one_pass(gray, c, cells)
+        c, step_ok = _one_pass(gray, c, cells, lens)
         ok &= step_ok
+    if lens is not None:
+        c = lens.distort_px(c)
     ok &= np.linalg.norm(c - c0, axis=2).max(axis=1) <= max_shift_px
     out = np.where(ok[:, None, None], c, c0)
     return out.reshape(c_in.shape)
