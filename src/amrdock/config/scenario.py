@@ -219,10 +219,51 @@ class MountError:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class CameraNoise:
+    """The onboard camera's errors (``amrdock.sim.camera_model``, ``amrdock.sim.image_formation``).
+
+    Sensor: ``pixel_std`` Gaussian read noise (DN, 0-255 scale), ``shot_noise``
+    signal-dependent noise (variance in DN per DN of signal), ``blur_sigma_px``
+    the lens's blur (Gaussian PSF, px), ``exposure`` a gain on linear intensity,
+    ``gamma`` the sensor's transfer curve (``out = in ** gamma`` on 0-1,
+    1 = the render's), ``jpeg_quality`` (1-100; 0 = raw), a rolling shutter
+    (``rolling_shutter_line_s`` s per row, 0 = global; the approximation uses the
+    true twist and objects at ``rolling_shutter_depth_m``).
+    Lens: ``distortion`` the true plumb_bob (k1, k2, p1, p2, k3) of the rendered image.
+    Calibration (what ``/camera/camera_info`` publishes; rendering uses the truth):
+    fx, fy off by ``calibration_focal_error`` (relative), cx, cy off by
+    ``calibration_principal_error_px``, distortion coefficients scaled by
+    ``1 + calibration_distortion_residual``. ``mount_error``: the true mount off its
+    nominal pose (:class:`MountError`). All off by default.
+    """
+
     pixel_std: float = field(default=2.0, metadata=rule(ge=0.0, le=50.0))
     blur_sigma_px: float = field(default=0.0, metadata=rule(ge=0.0, le=10.0))
     shadows: bool = False
     mount_error: MountError = field(default_factory=MountError)
+    shot_noise: float = field(default=0.0, metadata=rule(ge=0.0, le=10.0))
+    exposure: float = field(default=1.0, metadata=rule(gt=0.0, le=8.0))
+    gamma: float = field(default=1.0, metadata=rule(ge=0.2, le=5.0))
+    jpeg_quality: int = field(default=0, metadata=rule(ge=0, le=100))
+    rolling_shutter_line_s: float = field(default=0.0, metadata=rule(ge=0.0, le=1e-3))
+    rolling_shutter_depth_m: float = field(default=1.5, metadata=rule(gt=0.05, le=100.0))
+    distortion: tuple[float, float, float, float, float] = field(
+        default=(0.0, 0.0, 0.0, 0.0, 0.0), metadata=rule(ge=-5.0, le=5.0)
+    )
+    calibration_focal_error: float = field(default=0.0, metadata=rule(ge=-0.1, le=0.1))
+    calibration_principal_error_px: tuple[float, float] = field(
+        default=(0.0, 0.0), metadata=rule(ge=-50.0, le=50.0)
+    )
+    calibration_distortion_residual: float = field(default=0.0, metadata=rule(ge=-1.0, le=1.0))
+
+    def __post_init__(self) -> None:
+        k1, k2, _p1, _p2, k3 = self.distortion
+        for i in range(301):  # normalized radius up to 1.5 (56 deg off axis)
+            r2 = (1.5 * i / 300) ** 2
+            if 1.0 + 3.0 * k1 * r2 + 5.0 * k2 * r2**2 + 7.0 * k3 * r2**3 <= 0.05:  # d(r radial)/dr
+                raise ValueError(
+                    "distortion: the radial model r (1 + k1 r^2 + k2 r^4 + k3 r^6) must increase out to"
+                    f" r = 1.5 for the image to be invertible (it folds at r = {math.sqrt(r2):.2f})"
+                )
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -43,7 +43,10 @@ from amrdock.messages import (
     pose_from_se3,
     transform_from_se3,
 )
+from amrdock.perception.image_ops import remap_linear
 from amrdock.runtime.bus import Bus
+from amrdock.sim.camera_model import LensModel, calibrated_intrinsics, camera_twist_in_optical
+from amrdock.sim.image_formation import ImageFormation, formation_active
 from amrdock.sim.simulator import Simulator
 
 __all__ = [
@@ -185,9 +188,18 @@ class LidarSensor:
         self.bus.publish(self.topic, msg)
 
 
-def camera_info(spec: CameraSpec, stamp: Time) -> CameraInfo:
-    """Exact pinhole intrinsics of the rendered image (no distortion, pixel-centre convention)."""
-    k = spec.camera_matrix()
+def camera_info(
+    spec: CameraSpec,
+    stamp: Time,
+    *,
+    k: NDArray[np.float64] | None = None,
+    d: NDArray[np.float64] | None = None,
+) -> CameraInfo:
+    """CameraInfo of the camera: by default the exact pinhole intrinsics of the rendered image
+    (no distortion, pixel-centre convention); ``k`` ``(3, 3)`` and ``d`` ``(5,)`` (plumb_bob)
+    publish a calibration instead (``P`` is then ``K`` of the raw image, as for an
+    unrectified monocular camera)."""
+    k = spec.camera_matrix() if k is None else np.asarray(k, dtype=np.float64).reshape(3, 3)
     p = np.zeros((3, 4))
     p[:, :3] = k
     return CameraInfo(
@@ -195,7 +207,7 @@ def camera_info(spec: CameraSpec, stamp: Time) -> CameraInfo:
         height=spec.height,
         width=spec.width,
         distortion_model="plumb_bob",
-        d=np.zeros(5),
+        d=np.zeros(5) if d is None else np.asarray(d, dtype=np.float64).reshape(5).copy(),
         k=k.reshape(-1),
         r=np.eye(3).reshape(-1),
         p=p.reshape(-1),
@@ -205,10 +217,17 @@ def camera_info(spec: CameraSpec, stamp: Time) -> CameraInfo:
 class CameraSensor:
     """Offscreen RGB camera: ``/camera/image_raw`` (rgb8) and ``/camera/camera_info``.
 
-    Pixel noise is Gaussian with ``pixel_std`` (drawn from a bank of
-    pre-generated frames at random offsets, so it is cheap and seeded);
-    optional Gaussian blur. Also publishes the true optical pose on
-    ``/ground_truth/camera_pose``.
+    The image goes through the true lens (distortion by remapping a larger
+    pinhole render, a rolling shutter while moving: :mod:`amrdock.sim.camera_model`)
+    and image formation (:mod:`amrdock.sim.image_formation`: blur, exposure, noise,
+    gamma, JPEG) as the scenario's ``noise.camera`` asks. With none of those set,
+    pixel noise is Gaussian with ``pixel_std`` (drawn from a bank of pre-generated
+    frames at random offsets, so it is cheap and seeded) with optional Gaussian blur.
+    ``/camera/camera_info`` carries the *calibrated* intrinsics (slightly wrong as the
+    scenario says); the truth is :attr:`true_k` / :attr:`true_d` (and :attr:`lens`).
+    Also publishes the true optical pose on ``/ground_truth/camera_pose``.
+    :attr:`frame_ms` is the wall time per frame of the camera model and image
+    formation (not the render).
     """
 
     N_BANK = 8
@@ -221,9 +240,18 @@ class CameraSensor:
         bus.advertise("/camera/image_raw", Image)
         bus.advertise("/camera/camera_info", CameraInfo)
         bus.advertise("/ground_truth/camera_pose", PoseStamped)
+        self.lens = LensModel.build(self.spec, noise.distortion, scenario=sim.scenario.id)
+        self.true_k, self.true_d = self.lens.k, self.lens.d
+        self.calibrated_k, self.calibrated_d = calibrated_intrinsics(self.true_k, self.true_d, noise)
+        optical = self.spec.optical_in_base
+        self._mount = (optical.rotation, optical.translation)
+        self.frame_ms: list[float] = []
+        self._lens_ms = 0.0
+        shape = (self.spec.height, self.spec.width, 3)
+        self.formation = ImageFormation(noise, shape, rng) if formation_active(noise) else None
         n = self.spec.height * self.spec.width * 3
         self._bank: NDArray[np.int16] | None = None
-        if noise.pixel_std > 0:
+        if noise.pixel_std > 0 and self.formation is None:
             self._bank = np.clip(
                 np.round(rng.normal(0.0, noise.pixel_std, (self.N_BANK, n))), -128, 127
             ).astype(np.int16)
@@ -246,15 +274,44 @@ class CameraSensor:
         np.clip(buf, 0, 255, out=buf)
         return buf.astype(np.uint8).reshape(img.shape)
 
+    def _through_lens(self) -> NDArray[np.uint8]:
+        """The render seen through the true lens and shutter ``(H, W, 3)``."""
+        lens, nz = self.lens, self.noise
+        rolling = nz.rolling_shutter_line_s > 0.0
+        if not lens.distorted and not rolling:
+            return self.sim.render_camera()
+        raw = self.sim.render_camera(
+            height=lens.render_height, width=lens.render_width, fovy_deg=lens.render_fovy_deg
+        )
+        t0 = time.perf_counter()
+        tw = self.sim.true_twist()
+        if rolling and float(np.abs(tw).max()) > 1e-6:
+            v, w = camera_twist_in_optical(tw, *self._mount)
+            mx, my = lens.rolling_maps(v, w, nz.rolling_shutter_line_s, nz.rolling_shutter_depth_m)
+        elif lens.map_x is not None and lens.map_y is not None:
+            mx, my = lens.map_x, lens.map_y
+        else:
+            self._lens_ms = 1e3 * (time.perf_counter() - t0)
+            return raw
+        out = remap_linear(raw, mx, my)
+        self._lens_ms = 1e3 * (time.perf_counter() - t0)
+        return out
+
     def tick(self, now_ns: int) -> None:
-        img = self._degrade(self.sim.render_camera())
+        self._lens_ms = 0.0
+        img = self._through_lens()
+        t0 = time.perf_counter()
+        img = self.formation.apply(img) if self.formation is not None else self._degrade(img)
+        self.frame_ms.append(self._lens_ms + 1e3 * (time.perf_counter() - t0))
         stamp = Time.from_ns(now_ns)
         h, w = img.shape[:2]
         self.bus.publish(
             "/camera/image_raw",
             Image(Header(stamp, "camera_optical"), h, w, "rgb8", 0, 3 * w, img),
         )
-        self.bus.publish("/camera/camera_info", camera_info(self.spec, stamp))
+        self.bus.publish(
+            "/camera/camera_info", camera_info(self.spec, stamp, k=self.calibrated_k, d=self.calibrated_d)
+        )
         self.bus.publish(
             "/ground_truth/camera_pose",
             PoseStamped(Header(stamp, "map"), pose_from_se3(self.sim.camera_optical_in_map())),

@@ -213,11 +213,24 @@ class Simulator:
         """World position ``(3,)`` and rotation ``(3, 3)`` of a site."""
         return self.data.site_xpos[site_id].copy(), self.data.site_xmat[site_id].reshape(3, 3).copy()
 
-    def render_camera(self) -> NDArray[np.uint8]:
-        """Render the onboard camera: ``(H, W, 3)`` uint8 RGB, row 0 at the top."""
-        if self._renderer is None:
-            cam = self.robot.camera
-            self._renderer = mujoco.Renderer(self.model, cam.height, cam.width)
+    def render_camera(
+        self, *, height: int | None = None, width: int | None = None, fovy_deg: float | None = None
+    ) -> NDArray[np.uint8]:
+        """Render the onboard camera: ``(H, W, 3)`` uint8 RGB, row 0 at the top.
+
+        By default at the description's size and field of view; ``height``, ``width``
+        and ``fovy_deg`` render the same camera (same pose, square pixels, principal
+        point at the image centre) larger or wider, e.g. as the pinhole source of a
+        distorted image (``amrdock.sim.camera_model``).
+        """
+        cam = self.robot.camera
+        h, w = height or cam.height, width or cam.width
+        if self._renderer is None or (self._renderer.height, self._renderer.width) != (h, w):
+            if self._renderer is not None:
+                self._renderer.close()
+            vis = self.model.vis.global_
+            vis.offwidth, vis.offheight = max(int(vis.offwidth), w), max(int(vis.offheight), h)
+            self._renderer = mujoco.Renderer(self.model, h, w)
             # passes this world never needs (no reflective materials, no skybox): ~10 % of a frame
             for flag in (
                 mujoco.mjtRndFlag.mjRND_REFLECTION,
@@ -227,7 +240,14 @@ class Simulator:
             ):
                 self._renderer.scene.flags[flag] = 0
         t0 = time.perf_counter()
-        self._renderer.update_scene(self.data, camera=self.world.camera, scene_option=self._scene_option)
+        cid = self.world.camera
+        fovy0 = float(self.model.cam_fovy[cid])
+        if fovy_deg is not None:
+            self.model.cam_fovy[cid] = fovy_deg
+        try:
+            self._renderer.update_scene(self.data, camera=cid, scene_option=self._scene_option)
+        finally:
+            self.model.cam_fovy[cid] = fovy0
         img: NDArray[np.uint8] = self._renderer.render()
         self.timing.render_s.append(time.perf_counter() - t0)
         return img
