@@ -1,8 +1,8 @@
 """The experiment registry: streamed trials, a killed run resumed, workers, flags.
 
 The cheap real experiments: ``merge`` (about 10 ms a trial, every field but
-``merge_ms`` deterministic) and ``corners`` (two trials, one per marker
-dictionary, about a second each with 4 frames; only ``detect_full_ms`` is
+``merge_ms`` deterministic) and ``corners`` (three trials: one per marker
+dictionary, about a second each with 4 frames, then the real photos; only ``detect_full_ms`` is
 wall-clock).
 """
 
@@ -51,7 +51,7 @@ def corners_doc(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     out = tmp_path_factory.mktemp("corners") / "full.json"
     assert main([*CORNERS, "--json", str(out)]) == 0
     lines = _lines(out.with_name("full.trials.jsonl"))
-    assert [ln["trial"] for ln in lines] == [0, 1]
+    assert [ln["trial"] for ln in lines] == [0, 1, 2]  # two dictionaries, then the real photos
     assert lines[0]["experiment"] == "corners" and lines[0]["fingerprint"]["trials"] == 4
     return json.loads(out.read_text())
 
@@ -75,7 +75,7 @@ def test_a_killed_run_resumes_to_the_uninterrupted_document(
     assert not out.exists()
 
     assert main([*CORNERS, "--json", str(out), "--resume"]) == 0
-    assert [ln["trial"] for ln in _lines(trials)] == [0, 1]  # only the missing trial ran
+    assert [ln["trial"] for ln in _lines(trials)] == [0, 1, 2]  # only the missing trials ran
     resumed = json.loads(out.read_text())
     assert deterministic_view(resumed) == deterministic_view(corners_doc)
     assert resumed["rows"][0]["detect_full_ms"]["n"] == 4  # timing fields are there, not compared

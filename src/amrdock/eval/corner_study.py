@@ -14,11 +14,13 @@ per-frame (unfiltered) contact error; it chose the default ``aruco_vee3_v1``.
 
 from __future__ import annotations
 
+import json
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from functools import partial
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -31,15 +33,19 @@ from amrdock.eval.stats import distribution
 from amrdock.geometry.se2 import SE2
 from amrdock.geometry.se3 import SE3
 from amrdock.messages import Image
+from amrdock.perception.board import CharucoTarget, fit_residuals, read_opencv_calibration
 from amrdock.perception.camera import PinholeCamera
 from amrdock.perception.detector import (
     MarkerDetector,
+    for_camera,
     make_detector,
     to_gray,
 )
 from amrdock.perception.dock_pose import DockPoseEstimator
 from amrdock.perception.docks import dock_database_from_scenario
+from amrdock.perception.image_ops import read_gray
 from amrdock.perception.pose import marker_object_points
+from amrdock.sim.sensors import CameraSensor
 from amrdock.sim.session import make_session
 from amrdock.sim.simulator import SimOptions
 
@@ -48,10 +54,12 @@ __all__ = [
     "DEFAULT_METHODS",
     "CornerFrame",
     "comparison_dictionaries",
+    "dataset_missing",
     "render_frames",
     "run_corner_comparison",
     "run_corner_comparison_trial",
     "run_corner_study",
+    "run_dataset_study",
     "run_dock_design_study",
     "run_dock_design_trial",
     "true_corners",
@@ -80,6 +88,7 @@ class CornerFrame:
     camera_in_map: SE3
     distance_m: float  # camera to the dock's first marker
     corners_true: Mapping[int, F64]  # id -> (4, 2) px, only markers fully inside the image
+    published: PinholeCamera | None = None  # the CameraInfo the stack sees (calibrated)
 
 
 def true_corners(scenario: Scenario, camera_in_map: SE3, camera: PinholeCamera) -> dict[int, F64]:
@@ -123,14 +132,23 @@ def study_poses(scenario: Scenario, rng: np.random.Generator, n: int) -> list[SE
     return poses
 
 
+def session_cameras(sensor: CameraSensor) -> tuple[PinholeCamera, PinholeCamera]:
+    """``(truth, published)``: the simulated camera's true lens and the calibrated camera its
+    ``/camera/camera_info`` publishes."""
+    spec = sensor.spec
+    return (
+        PinholeCamera(sensor.true_k, sensor.true_d, spec.width, spec.height),
+        PinholeCamera(sensor.calibrated_k, sensor.calibrated_d, spec.width, spec.height),
+    )
+
+
 def render_frames(scenario: Scenario, poses: Sequence[SE2], *, seed: int) -> list[CornerFrame]:
     """Render one noisy camera frame per base pose (static robot, scenario camera noise)."""
     session = make_session(scenario, seed=seed, options=SimOptions(camera=True, start_pose=poses[0]))
     images: list[Image] = []
     session.bus.subscribe("/camera/image_raw", images.append)  # type: ignore[arg-type]
     assert session.camera is not None
-    spec = session.sim.robot.camera
-    cam = PinholeCamera(spec.camera_matrix(), np.zeros(5), spec.width, spec.height)
+    cam, published = session_cameras(session.camera)
     dtype = scenario.dock_types[scenario.docks[0].type]
     d = scenario.docks[0].pose_se2
     m0 = SE3.from_xyz_rpy((d.x, d.y, 0.0), (0.0, 0.0, d.yaw)) * dtype.markers[0].in_dock
@@ -143,12 +161,39 @@ def render_frames(scenario: Scenario, poses: Sequence[SE2], *, seed: int) -> lis
             dist = float(np.linalg.norm(m0.translation - cam_in_map.translation))
             frames.append(
                 CornerFrame(
-                    to_gray(images[-1].data), pose, cam_in_map, dist, true_corners(scenario, cam_in_map, cam)
+                    to_gray(images[-1].data),
+                    pose,
+                    cam_in_map,
+                    dist,
+                    true_corners(scenario, cam_in_map, cam),
+                    published,
                 )
             )
     finally:
         session.close()
     return frames
+
+
+def _rig_fit(scenario: Scenario, corners: Mapping[int, F64], frame: CornerFrame) -> F64 | None:
+    """Residuals (px) of the dock's markers fitted as one rigid body (6 DOF, the published
+    camera) to ``corners`` (id -> ``(4, 2)``); ``None`` below 2 markers (the real-photo
+    figure's definition, :func:`run_dataset_study`)."""
+    if len(corners) < 2 or frame.published is None:
+        return None
+    dtype = scenario.dock_types[scenario.docks[0].type]
+    obj = {mk.id: mk.in_dock.apply(marker_object_points(mk.size_m)) for mk in dtype.markers}
+    ids = [i for i in corners if i in obj]
+    if len(ids) < 2:
+        return None
+    res, _, _ = fit_residuals(
+        np.concatenate([obj[i] for i in ids]), np.concatenate([corners[i] for i in ids]), frame.published
+    )
+    return res
+
+
+def _within_band(fit: Sequence[tuple[float, F64]], lo: float, hi: float) -> F64:
+    sel = [r for dist, r in fit if lo <= dist < hi]
+    return np.concatenate(sel) if sel else np.zeros(0)
 
 
 def _corner_stats(det: F64, true: F64) -> tuple[F64, float, float]:
@@ -185,7 +230,10 @@ def run_corner_study(
         except AmrdockError as exc:  # a method that cannot read this dictionary is reported, not fatal
             rows.append({"method": name, "condition": "all", "error": str(exc)})
             continue
+        if rendered[0].published is not None:
+            detector = for_camera(detector, rendered[0].published)  # what the stack runs
         per: list[tuple[float, F64, float, float]] = []  # distance, |err| (4,), inward, scale
+        fit: list[tuple[float, F64]] = []  # distance, rig-fit residuals (4 M,)
         expected = 0
         found = 0
         times: list[float] = []
@@ -200,6 +248,9 @@ def run_corner_study(
                     found += 1
                     e, inward, scale = _corner_stats(byid[mid].corners_px, true)
                     per.append((fr.distance_m, e, inward, scale))
+            res = _rig_fit(scenario, {m: byid[m].corners_px for m in fr.corners_true if m in byid}, fr)
+            if res is not None:
+                fit.append((fr.distance_m, res))
         for label, (lo, hi) in [
             ("all", (0.0, math.inf)),
             *((f"{a:.1f}-{b:.1f}m", (a, b)) for a, b in bands_m),
@@ -213,6 +264,7 @@ def run_corner_study(
                     "markers": n_true,
                     "detect_rate": (len(sel) / n_true) if n_true else float("nan"),
                     "corner_err_px": distribution(np.concatenate([p[1] for p in sel]) if sel else []),
+                    "fit_residual_px": distribution(_within_band(fit, lo, hi)),
                     "inward_bias_px": float(np.mean([p[2] for p in sel])) if sel else float("nan"),
                     "scale_err_pct": distribution([p[3] for p in sel], absolute=False),
                     **({"detect_full_ms": distribution(times)} if label == "all" else {}),
@@ -220,6 +272,114 @@ def run_corner_study(
             )
         if progress is not None:
             progress(f"{name}: {found}/{expected} markers")
+    return rows
+
+
+# ----------------------------------------------------------------------------- real photos
+DATASET_PHOTOS: tuple[str, ...] = (
+    "calib_images/img_00.jpg",
+    "calib_images/img_01.jpg",  # = detection/choriginal.jpg (byte-identical, counted once)
+    "calib_images/img_02.jpg",
+    "calib_images/img_03.jpg",
+    "detection/chocclusion_original.jpg",
+)
+DATASET_CALIBRATION = "params/tutorial_camera_charuco.yml"
+
+
+def dataset_missing(root: str | Path) -> str | None:
+    """Why the ChArUco photo set at ``root`` (``../shared/testdata/opencv_aruco_charuco``)
+    cannot be used, or ``None`` if every file :func:`run_dataset_study` reads is there."""
+    base = Path(root)
+    need = [*DATASET_PHOTOS, DATASET_CALIBRATION, "board_geometry.json"]
+    missing = [f for f in need if not (base / f).is_file()]
+    if missing:
+        return f"no ChArUco photo set at {base} (missing {', '.join(missing)})"
+    return None
+
+
+def _dataset_target(root: Path) -> CharucoTarget:
+    geometry = json.loads((root / "board_geometry.json").read_text(encoding="utf-8"))
+    g = next(v for k, v in geometry.items() if k.startswith("calib_images"))
+    return CharucoTarget(
+        (int(g["squares_x"]), int(g["squares_y"])),
+        float(g["square_length_m"]),
+        float(g["marker_length_m"]),
+        str(g["dictionary"]),
+    )
+
+
+def run_dataset_study(root: str | Path, *, methods: Sequence[str] = DEFAULT_METHODS) -> list[dict[str, Any]]:
+    """Marker corner residuals on real photos of a ChArUco board (condition ``dataset``).
+
+    On each photo of :data:`DATASET_PHOTOS` (OpenCV's ChArUco calibration photos,
+    640x480, board 0.41-0.46 m away, 2 cm markers of 6x6 bits, about 22 px) every
+    detector finds the markers; the board (known geometry) is fitted as one rigid
+    body to all detected marker corners through the shipped calibration
+    (:data:`DATASET_CALIBRATION`, distortion included), and the residual of each
+    corner is its distance from the fitted board's reprojection. The same for the
+    board's chessboard (inner) corners from OpenCV's ChArUco detector (subpixel
+    X-corners), method ``chessboard``. Rows keyed by ``method`` with ``condition``
+    ``dataset``; ``ratio_p50`` is the marker residual p50 over the chessboard's.
+    The residual is the corner error that no rigid pose explains (a fit absorbs a
+    few of the 4 M x 2 degrees of freedom, and it also contains calibration error).
+
+    Raises:
+        AmrdockError: the photo set is incomplete (:func:`dataset_missing`).
+    """
+    base = Path(root)
+    why = dataset_missing(base)
+    if why is not None:
+        raise AmrdockError(why)
+    target = _dataset_target(base)
+    camera = read_opencv_calibration(base / DATASET_CALIBRATION)
+    grays = [read_gray(base / f) for f in DATASET_PHOTOS]
+    chess: list[F64] = []
+    for g in grays:
+        r = target.fit_chessboard(target.chessboard_corners(g, camera), camera)
+        if r is not None:
+            chess.append(r)
+    chess_all = np.concatenate(chess) if chess else np.zeros(0)
+    chess_p50 = float(np.median(chess_all)) if chess_all.size else math.nan
+    common = {"condition": "dataset", "dictionary": target.dictionary, "photos": len(grays)}
+    rows: list[dict[str, Any]] = [
+        {
+            "method": "chessboard",
+            **common,
+            "corners": int(chess_all.size),
+            "fit_residual_px": distribution(chess_all),
+            "ratio_p50": 1.0,
+        }
+    ]
+    for name in methods:
+        try:
+            det = for_camera(make_detector(name, target.dictionary), camera)
+        except AmrdockError as exc:  # e.g. AprilTag 3 cannot read an ArUco dictionary
+            rows.append({"method": name, **common, "error": str(exc)})
+            continue
+        res: list[F64] = []
+        markers = 0
+        times: list[float] = []
+        for g in grays:
+            t0 = time.perf_counter()
+            dets = det.detect(g)
+            times.append(1e3 * (time.perf_counter() - t0))
+            fitted = target.fit_markers({d.marker_id: d.corners_px for d in dets}, camera)
+            if fitted is not None:
+                res.append(fitted[0])
+                markers += fitted[1]
+        allr = np.concatenate(res) if res else np.zeros(0)
+        p50 = float(np.median(allr)) if allr.size else math.nan
+        rows.append(
+            {
+                "method": name,
+                **common,
+                "markers": markers,
+                "corners": int(allr.size),
+                "fit_residual_px": distribution(allr),
+                "ratio_p50": p50 / chess_p50 if chess_p50 > 0 else math.nan,
+                "detect_full_ms": distribution(times),
+            }
+        )
     return rows
 
 

@@ -401,8 +401,17 @@ def _dictionaries(config: RunConfig) -> tuple[str, ...]:
 
 
 def _corners_trial(config: RunConfig, index: int) -> TrialResult:
-    from amrdock.eval.corner_study import run_corner_comparison_trial  # noqa: PLC0415
+    from amrdock.eval.corner_study import (  # noqa: PLC0415
+        dataset_missing,
+        run_corner_comparison_trial,
+        run_dataset_study,
+    )
 
+    if index == len(_dictionaries(config)):  # the last trial: the real photos (condition dataset)
+        why = dataset_missing(config.data or ".")
+        if why is not None:
+            return {"rows": [], "skipped": why}
+        return {"rows": run_dataset_study(config.data or ".")}
     dictionary = _dictionaries(config)[index]
     rows = run_corner_comparison_trial(
         _need_scenario(config), dictionary, frames=config.trials, seed=config.seed
@@ -415,6 +424,12 @@ def _concat_rows(config: RunConfig, results: Sequence[TrialResult], report_dir: 
 
 
 def _corners_describe(config: RunConfig, index: int, result: TrialResult) -> str:
+    if index == len(_dictionaries(config)):
+        if "skipped" in result:
+            return f"dataset: skipped, {result['skipped']} (--data DIR)"
+        return "dataset (real ChArUco photos): fit residual p50 " + ", ".join(
+            f"{r['method']} {r['fit_residual_px']['p50']:.3f} px" for r in result["rows"] if "error" not in r
+        )
     found = ", ".join(
         f"{r['method']} {r['detect_rate']:.2f}" for r in result["rows"] if r["condition"] == "all"
     )
@@ -424,13 +439,16 @@ def _corners_describe(config: RunConfig, index: int, result: TrialResult) -> str
 register(
     Experiment(
         name="corners",
-        help="corner accuracy of marker detectors on rendered frames (--trials: frames)",
+        help="corner accuracy of marker detectors on rendered frames (--trials: frames)"
+        " and on real ChArUco photos (--data: opencv_aruco_charuco)",
         trial=_corners_trial,
         aggregate=_concat_rows,
         default_trials=60,
         default_scenario="benchmark_room-v1",
-        trial_count=lambda c: len(_dictionaries(c)),
+        trial_count=lambda c: len(_dictionaries(c)) + 1,
         describe=_corners_describe,
+        flags=frozenset({"--data"}),
+        default_data="../shared/testdata/opencv_aruco_charuco",  # beside a checkout of the repo
         timing_fields=frozenset({"detect_full_ms"}),
     )
 )

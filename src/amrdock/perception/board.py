@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -21,7 +22,7 @@ from amrdock.perception.camera import PinholeCamera
 from amrdock.perception.errors import PerceptionError
 from amrdock.perception.markers import aruco_dictionary
 
-__all__ = ["CharucoTarget", "fit_residuals"]
+__all__ = ["CharucoTarget", "fit_residuals", "read_opencv_calibration"]
 
 F64 = NDArray[np.float64]
 
@@ -73,7 +74,9 @@ class CharucoTarget:
         self._marker_pts: dict[int, F64] = {
             int(i): np.asarray(p, dtype=np.float64).reshape(4, 3) for i, p in zip(ids, pts, strict=True)
         }
-        self.chessboard_pts: F64 = np.asarray(self.board.getChessboardCorners(), dtype=np.float64).reshape(-1, 3)
+        self.chessboard_pts: F64 = np.asarray(self.board.getChessboardCorners(), dtype=np.float64).reshape(
+            -1, 3
+        )
         self._detector = cv2.aruco.CharucoDetector(self.board)
 
     def marker_points(self, marker_id: int) -> F64 | None:
@@ -95,9 +98,7 @@ class CharucoTarget:
             np.asarray(ids, dtype=np.int64).reshape(-1), np.asarray(corners, dtype=np.float64).reshape(-1, 2)
         )
 
-    def fit_markers(
-        self, corners_by_id: Mapping[int, F64], camera: PinholeCamera
-    ) -> tuple[F64, int] | None:
+    def fit_markers(self, corners_by_id: Mapping[int, F64], camera: PinholeCamera) -> tuple[F64, int] | None:
         """Residuals ``(4 M,)`` (px) of the board fitted to detected marker corners
         (id -> ``(4, 2)``) and the number M of board markers used; ``None`` below 2 markers."""
         mine = [(i, c) for i, c in corners_by_id.items() if int(i) in self._marker_pts]
@@ -119,3 +120,25 @@ def _charuco_params(camera: PinholeCamera) -> cv2.aruco.CharucoParameters:
     p.cameraMatrix = camera.k
     p.distCoeffs = camera.d.reshape(1, 5)
     return p
+
+
+def read_opencv_calibration(path: str | Path) -> PinholeCamera:
+    """A camera calibration in OpenCV's FileStorage YAML (``camera_matrix``,
+    ``distortion_coefficients``, ``image_width``, ``image_height``).
+
+    Raises:
+        PerceptionError: the file is missing or lacks these entries.
+    """
+    fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
+    try:
+        if not fs.isOpened():
+            raise PerceptionError(f"{path}: not an OpenCV calibration file")
+        k = fs.getNode("camera_matrix").mat()
+        d = fs.getNode("distortion_coefficients").mat()
+        if k is None or d is None:
+            raise PerceptionError(f"{path}: needs camera_matrix and distortion_coefficients")
+        w = int(fs.getNode("image_width").real() or 0)
+        h = int(fs.getNode("image_height").real() or 0)
+    finally:
+        fs.release()
+    return PinholeCamera(np.asarray(k, dtype=np.float64), np.asarray(d, dtype=np.float64).reshape(-1), w, h)
