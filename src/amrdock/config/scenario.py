@@ -224,8 +224,10 @@ class CameraNoise:
     Sensor: ``pixel_std`` Gaussian read noise (DN, 0-255 scale), ``shot_noise``
     signal-dependent noise (variance in DN per DN of signal), ``blur_sigma_px``
     the lens's blur (Gaussian PSF, px), ``exposure`` a gain on linear intensity,
-    ``gamma`` the sensor's transfer curve (``out = in ** gamma`` on 0-1,
-    1 = the render's), ``jpeg_quality`` (1-100; 0 = raw), a rolling shutter
+    ``gamma`` the camera's transfer curve (``out = linear ** (1 / gamma)``; 2.2 =
+    the render's own), ``jpeg_quality`` (1-100; 0 = raw); with any of
+    ``shot_noise``, ``exposure``, ``gamma``, ``jpeg_quality`` set, blur and noise act in
+    linear light (``amrdock.sim.image_formation``), else on the render. A rolling shutter
     (``rolling_shutter_line_s`` s per row, 0 = global; the approximation uses the
     true twist and objects at ``rolling_shutter_depth_m``).
     Lens: ``distortion`` the true plumb_bob (k1, k2, p1, p2, k3) of the rendered image.
@@ -242,7 +244,7 @@ class CameraNoise:
     mount_error: MountError = field(default_factory=MountError)
     shot_noise: float = field(default=0.0, metadata=rule(ge=0.0, le=10.0))
     exposure: float = field(default=1.0, metadata=rule(gt=0.0, le=8.0))
-    gamma: float = field(default=1.0, metadata=rule(ge=0.2, le=5.0))
+    gamma: float = field(default=2.2, metadata=rule(ge=0.5, le=5.0))
     jpeg_quality: int = field(default=0, metadata=rule(ge=0, le=100))
     rolling_shutter_line_s: float = field(default=0.0, metadata=rule(ge=0.0, le=1e-3))
     rolling_shutter_depth_m: float = field(default=1.5, metadata=rule(gt=0.05, le=100.0))

@@ -9,8 +9,10 @@ under test, protective fields, mux) drives; the battery charges when the contact
 close. Every controller runs the same trials (same offsets, same sensor noise).
 
 Methods: the docking controllers ``thesis_p``, ``graceful``, ``amrdock``.
-Conditions: ``default_noise`` (``benchmark_room-v1``'s V dock and noise) and
-``thesis_dock`` (``benchmark_room_single-v1``: the thesis's single 0.15 m marker).
+Conditions: ``default_noise`` (``benchmark_room-v1``'s V dock and noise),
+``thesis_dock`` (``benchmark_room_single-v1``: the thesis's single 0.15 m marker),
+``camera_real`` (``benchmark_room_camera_real-v1``: the same room through a wide-angle
+lens, k1 = -0.3, a slightly wrong calibration and the real image formation),
 ``mount_error`` (``benchmark_room_mount-v1``: the camera 3 mm / 0.3 deg off its nominal
 mount, the stack keeping the nominal extrinsic) and ``mount_error_taught`` (the same, docking
 to the taught observation of one commissioning run, :func:`amrdock.eval.teach.teach_dock`,
@@ -66,6 +68,7 @@ METHODS = ("thesis_p", "graceful", "amrdock")
 CONDITIONS: Mapping[str, str] = {
     "default_noise": "benchmark_room-v1",
     "thesis_dock": "benchmark_room_single-v1",
+    "camera_real": "benchmark_room_camera_real-v1",
     "mount_error": "benchmark_room_mount-v1",
     "mount_error_taught": "benchmark_room_mount-v1",
 }

@@ -7,6 +7,7 @@ All images are ``(H, W)`` or ``(H, W, C)`` uint8 (RGB order for colour), row 0 a
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TypeVar
 
 import cv2
 import numpy as np
@@ -17,6 +18,7 @@ from amrdock.perception.errors import PerceptionError
 __all__ = ["gaussian_blur", "jpeg_roundtrip", "read_gray", "remap_linear"]
 
 U8 = NDArray[np.uint8]
+T = TypeVar("T", np.uint8, np.float32)
 
 
 def remap_linear(image: U8, map_x: NDArray[np.float32], map_y: NDArray[np.float32]) -> U8:
@@ -26,14 +28,14 @@ def remap_linear(image: U8, map_x: NDArray[np.float32], map_y: NDArray[np.float3
     return np.asarray(out, dtype=np.uint8)
 
 
-def gaussian_blur(image: U8, sigma_px: float) -> U8:
+def gaussian_blur(image: NDArray[T], sigma_px: float) -> NDArray[T]:
     """Isotropic Gaussian blur of standard deviation ``sigma_px`` (kernel +-3 sigma, border
-    reflected); ``sigma_px <= 0`` returns the image unchanged."""
+    reflected) of a uint8 or float32 image; ``sigma_px <= 0`` returns the image unchanged."""
     if sigma_px <= 0.0:
         return image
     r = max(1, int(np.ceil(3.0 * sigma_px)))
     out = cv2.GaussianBlur(image, (2 * r + 1, 2 * r + 1), sigmaX=sigma_px, sigmaY=sigma_px)
-    return np.asarray(out, dtype=np.uint8)
+    return np.asarray(out, dtype=image.dtype)
 
 
 def jpeg_roundtrip(image: U8, quality: int) -> U8:

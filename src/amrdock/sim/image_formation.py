@@ -1,18 +1,22 @@
 """Image formation as a real camera does it, after the lens geometry (``camera_model``).
 
-In order, on an ``(H, W, 3)`` uint8 RGB frame (the render, read as linear
-intensity 0-1):
+The render is read as a display-encoded image (transfer curve ``v = L ** (1 /
+2.2)``, ``L`` linear intensity 0-1, as sRGB roughly is). In order, on an
+``(H, W, 3)`` uint8 RGB frame:
 
-1. **lens blur**: a Gaussian point-spread function of ``blur_sigma_px``;
-2. **exposure / gain**: intensity times ``exposure``, clipped at 1 (saturation);
-3. **sensor noise**: Gaussian with variance ``pixel_std**2 + shot_noise * signal``
-   (DN^2 on the 0-255 scale, signal in DN: read noise plus a Poisson-like shot
-   noise), from a bank of pre-drawn standard-normal frames at random offsets
-   (cheap and seeded);
-4. **transfer curve**: ``out = in ** gamma`` (1 = the render's own, applied on a 0.25 DN
-   grid), then 8-bit quantization;
-5. **compression**: a JPEG round trip at ``jpeg_quality`` (0 = raw).
+1. decode to linear light ``L = (v / 255) ** 2.2``;
+2. **lens blur** in linear light: a Gaussian point-spread function of ``blur_sigma_px``;
+3. **exposure / gain**: ``L * exposure``, clipped at 1 (saturation);
+4. **sensor noise** in linear DN (``255 L``): Gaussian with variance ``pixel_std**2 +
+   shot_noise * signal`` (read noise plus a Poisson-like shot noise), from a bank of
+   pre-drawn standard-normal frames at random offsets (cheap and seeded);
+5. **transfer curve** of the camera: ``v = L ** (1 / gamma)`` (``gamma`` 2.2 gives back
+   the render's tones, 1 a linear camera), on a 0.25 DN grid, then 8-bit quantization;
+6. **compression**: a JPEG round trip at ``jpeg_quality`` (0 = raw).
 
+Blurring in linear light and encoding afterwards is what makes a real camera's black
+square on white look smaller than it is (the encoded edge profile is lifted on its
+dark side), an error that a chessboard's X-corners do not have (by symmetry).
 Everything is whole-array numpy / OpenCV (through ``amrdock.perception.image_ops``);
 :attr:`ImageFormation.last_ms` holds the cost of the last frame.
 """
@@ -20,6 +24,8 @@ Everything is whole-array numpy / OpenCV (through ``amrdock.perception.image_ops
 from __future__ import annotations
 
 import time
+from collections.abc import Mapping
+from types import MappingProxyType
 
 import numpy as np
 from numpy.typing import NDArray
@@ -27,19 +33,44 @@ from numpy.typing import NDArray
 from amrdock.config.scenario import CameraNoise
 from amrdock.perception.image_ops import gaussian_blur, jpeg_roundtrip
 
-__all__ = ["ImageFormation", "formation_active"]
+__all__ = ["DISPLAY_GAMMA", "REAL_FORMATION", "ImageFormation", "formation_active"]
 
 U8 = NDArray[np.uint8]
+F32 = NDArray[np.float32]
+
+DISPLAY_GAMMA = 2.2  # the render's transfer curve as this model reads it
+_GRID = 4  # output LUT steps per DN
+
+# The image formation matched to real photos (``amrdock bench corners``, condition ``dataset``:
+# OpenCV's ChArUco photos, opencv_edge's board-fit residual p50 0.36 px; in the sim with these
+# values 0.35 px, see notes/camera.md). Blur is what moves the edges (in linear light); noise
+# and JPEG add little to a fitted edge. Keys of ``noise.camera``.
+REAL_FORMATION: Mapping[str, float] = MappingProxyType(
+    {
+        "pixel_std": 2.0,
+        "shot_noise": 0.5,
+        "blur_sigma_px": 0.8,
+        "exposure": 1.0,
+        "gamma": DISPLAY_GAMMA,
+        "jpeg_quality": 90,
+        "rolling_shutter_line_s": 3.0e-5,  # 14 ms to read 480 rows
+    }
+)
 
 
 def formation_active(noise: CameraNoise) -> bool:
-    """Whether ``noise`` asks for more than the legacy read noise and blur (then
-    :class:`ImageFormation` forms the image; otherwise the sensor's original path does)."""
-    return noise.shot_noise > 0.0 or noise.exposure != 1.0 or noise.gamma != 1.0 or noise.jpeg_quality > 0
+    """Whether ``noise`` asks for more than the legacy read noise and blur on the render
+    (then :class:`ImageFormation` forms the image; otherwise the sensor's original path does)."""
+    return (
+        noise.shot_noise > 0.0
+        or noise.exposure != 1.0
+        or noise.gamma != DISPLAY_GAMMA
+        or noise.jpeg_quality > 0
+    )
 
 
 class ImageFormation:
-    """Blur, exposure, noise, gamma and JPEG of one camera (see the module docstring)."""
+    """Linear-light blur, exposure, noise, transfer curve and JPEG of one camera (module docstring)."""
 
     N_BANK = 4
 
@@ -48,16 +79,15 @@ class ImageFormation:
         self.noise, self.rng = noise, rng
         self.shape = shape
         n = int(np.prod(shape))
-        self._bank: NDArray[np.float32] | None = None
+        self._bank: F32 | None = None
         if noise.pixel_std > 0.0 or noise.shot_noise > 0.0:
             self._bank = rng.standard_normal((self.N_BANK, n), dtype=np.float32)
-        self._lut: U8 | None = None  # the transfer curve on a 0.25 DN grid (quantized after it)
-        if noise.gamma != 1.0:
-            grid = np.arange(4 * 255 + 1) / (4.0 * 255.0)
-            self._lut = np.rint(255.0 * grid**noise.gamma).clip(0, 255).astype(np.uint8)
+        self._decode = (255.0 * (np.arange(256) / 255.0) ** DISPLAY_GAMMA).astype(np.float32)  # v -> DN
+        grid = np.arange(_GRID * 255 + 1) / (_GRID * 255.0)
+        self._encode = np.rint(255.0 * grid ** (1.0 / noise.gamma)).clip(0, 255).astype(np.uint8)
         self.last_ms = 0.0
 
-    def _normal(self) -> NDArray[np.float32]:
+    def _normal(self) -> F32:
         """One frame of standard-normal noise ``(H, W, 3)`` (a bank frame, rolled)."""
         assert self._bank is not None
         k = int(self.rng.integers(self.N_BANK))
@@ -68,8 +98,7 @@ class ImageFormation:
         """The formed frame ``(H, W, 3)`` uint8 of a rendered frame of the same shape."""
         t0 = time.perf_counter()
         nz = self.noise
-        img = gaussian_blur(image, nz.blur_sigma_px)
-        s = img.astype(np.float32)
+        s = gaussian_blur(self._decode[image], nz.blur_sigma_px)  # linear DN, 0-255
         if nz.exposure != 1.0:
             s *= np.float32(nz.exposure)
             np.minimum(s, 255.0, out=s)
@@ -77,10 +106,7 @@ class ImageFormation:
             var = np.float32(nz.pixel_std**2) + np.float32(nz.shot_noise) * s
             s += np.sqrt(var) * self._normal()
         np.clip(s, 0.0, 255.0, out=s)
-        if self._lut is not None:
-            out = self._lut[np.rint(4.0 * s).astype(np.int32)]
-        else:
-            out = np.rint(s).astype(np.uint8)
+        out = self._encode[np.rint(_GRID * s).astype(np.int32)]
         if nz.jpeg_quality > 0:
             out = jpeg_roundtrip(out, nz.jpeg_quality)
         self.last_ms = 1e3 * (time.perf_counter() - t0)
