@@ -91,12 +91,10 @@ class CharucoTarget:
         """The board's inner chessboard corners on ``gray`` (OpenCV's ChArUco detector: markers,
         then corners interpolated with the camera and refined by ``cornerSubPix``)."""
         self._detector.setCharucoParameters(_charuco_params(camera))
-        corners, ids, _mc, _mi = self._detector.detectBoard(gray)
-        if ids is None or corners is None:
-            return ChessboardCorners(np.zeros(0, dtype=np.int64), np.zeros((0, 2)))
-        return ChessboardCorners(
-            np.asarray(ids, dtype=np.int64).reshape(-1), np.asarray(corners, dtype=np.float64).reshape(-1, 2)
-        )
+        corners, ids, _mc, _mi = self._detector.detectBoard(gray)  # None (not empty) when none found
+        found = np.asarray([] if ids is None else ids, dtype=np.int64).reshape(-1)
+        pts = np.asarray([] if corners is None else corners, dtype=np.float64).reshape(-1, 2)
+        return ChessboardCorners(found, pts)
 
     def fit_markers(self, corners_by_id: Mapping[int, F64], camera: PinholeCamera) -> tuple[F64, int] | None:
         """Residuals ``(4 M,)`` (px) of the board fitted to detected marker corners

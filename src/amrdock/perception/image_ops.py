@@ -47,6 +47,8 @@ def jpeg_roundtrip(image: U8, quality: int) -> U8:
     if not ok:
         raise PerceptionError("jpeg_roundtrip: OpenCV could not encode the image")
     out = cv2.imdecode(buf, cv2.IMREAD_COLOR if colour else cv2.IMREAD_GRAYSCALE)
+    if out is None:
+        raise PerceptionError("jpeg_roundtrip: OpenCV could not decode its own JPEG")
     if colour:
         out = cv2.cvtColor(out, cv2.COLOR_BGR2RGB)
     return np.asarray(out, dtype=np.uint8).reshape(image.shape)

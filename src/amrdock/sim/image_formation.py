@@ -92,7 +92,8 @@ class ImageFormation:
         assert self._bank is not None
         k = int(self.rng.integers(self.N_BANK))
         off = int(self.rng.integers(self._bank.shape[1]))
-        return np.roll(self._bank[k], off).reshape(self.shape)
+        rolled: F32 = np.roll(self._bank[k], off).reshape(self.shape)
+        return rolled
 
     def apply(self, image: U8) -> U8:
         """The formed frame ``(H, W, 3)`` uint8 of a rendered frame of the same shape."""
