@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from amrdock.perception.errors import PerceptionError
 
-__all__ = ["gaussian_blur", "jpeg_roundtrip", "read_gray", "remap_linear"]
+__all__ = ["gaussian_blur", "jpeg_roundtrip", "lookup", "read_gray", "remap_linear"]
 
 U8 = NDArray[np.uint8]
 T = TypeVar("T", np.uint8, np.float32)
@@ -26,6 +26,12 @@ def remap_linear(image: U8, map_x: NDArray[np.float32], map_y: NDArray[np.float3
     centres; samples outside the image replicate its border). Maps ``(H', W')`` float32."""
     out = cv2.remap(image, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
     return np.asarray(out, dtype=np.uint8)
+
+
+def lookup(image: U8, table: NDArray[np.float32]) -> NDArray[np.float32]:
+    """``table[image]`` for a uint8 image and a ``(256,)`` float32 table (``cv2.LUT``, about
+    10x faster than numpy's fancy indexing)."""
+    return np.asarray(cv2.LUT(image, table.reshape(256)), dtype=np.float32)
 
 
 def gaussian_blur(image: NDArray[T], sigma_px: float) -> NDArray[T]:

@@ -76,7 +76,8 @@ def camera_twist_in_optical(
 class LensModel:
     """The true lens: output size and intrinsics, the pinhole render behind it and the maps.
 
-    ``ray_x``, ``ray_y`` ``(H, W)``: the ideal normalized ray of every output pixel;
+    ``ray_x``, ``ray_y`` ``(H, W)``: the ideal normalized ray of every output pixel (and as
+    float32, ``ray_x32``, ``ray_y32``, for the per-frame rolling-shutter maps);
     ``map_x``, ``map_y`` ``(H, W)`` float32: where it samples the render (``None`` when the
     lens has no distortion and the render is the output). ``render_*``: the pinhole render's
     size and vertical field of view (same focal length, principal point at its centre).
@@ -93,6 +94,8 @@ class LensModel:
     ray_y: F64
     map_x: F32 | None
     map_y: F32 | None
+    ray_x32: F32
+    ray_y32: F32
 
     @property
     def distorted(self) -> bool:
@@ -126,7 +129,21 @@ class LensModel:
         xd = (u - k[0, 2]) / k[0, 0]
         yd = (v - k[1, 2]) / k[1, 1]
         if not np.any(dd != 0.0):
-            return LensModel(k, dd, w, h, w, h, spec.fovy_deg, xd, yd, None, None)
+            return LensModel(
+                k,
+                dd,
+                w,
+                h,
+                w,
+                h,
+                spec.fovy_deg,
+                xd,
+                yd,
+                None,
+                None,
+                xd.astype(np.float32),
+                yd.astype(np.float32),
+            )
         x, y = undistort_normalized(xd, yd, dd)
         bx, by = distort_normalized(x, y, dd)
         worst = float(np.max(np.hypot(bx - xd, by - yd))) * f if np.isfinite(x).all() else math.inf
@@ -142,19 +159,27 @@ class LensModel:
         fovy = math.degrees(2.0 * math.atan(rh / (2.0 * f)))
         map_x = (f * x + half_w).astype(np.float32)
         map_y = (f * y + half_h).astype(np.float32)
-        return LensModel(k, dd, w, h, rw, rh, fovy, x, y, map_x, map_y)
+        return LensModel(
+            k, dd, w, h, rw, rh, fovy, x, y, map_x, map_y, x.astype(np.float32), y.astype(np.float32)
+        )
 
     def rolling_maps(self, v_opt: F64, w_opt: F64, line_s: float, depth_m: float) -> tuple[F32, F32]:
         """Maps into the render for a rolling shutter (module docstring): the camera moving at
         ``v_opt`` (m/s) and ``w_opt`` (rad/s) in the optical frame, ``line_s`` per row."""
-        tau = ((np.arange(self.height, dtype=np.float64) - (self.height - 1) / 2.0) * line_s)[:, None]
-        x, y = self.ray_x, self.ray_y
-        wx, wy, wz = (float(a) for a in w_opt)
-        vx, vy, vz = (float(a) for a in v_opt)
-        # p = depth * (d + tau w x d) + tau v, with d = (x, y, 1)
-        px = depth_m * (x + tau * (wy * 1.0 - wz * y)) + tau * vx
-        py = depth_m * (y + tau * (wz * x - wx * 1.0)) + tau * vy
-        pz = depth_m * (1.0 + tau * (wx * y - wy * x)) + tau * vz
-        f = float(self.k[1, 1])
-        cx, cy = (self.render_width - 1) / 2.0, (self.render_height - 1) / 2.0
-        return (f * px / pz + cx).astype(np.float32), (f * py / pz + cy).astype(np.float32)
+        rows = np.arange(self.height, dtype=np.float32) - np.float32((self.height - 1) / 2.0)
+        tau = (rows * np.float32(line_s))[:, None]  # (H, 1) s
+        x, y = self.ray_x32, self.ray_y32
+        wx, wy, wz = (np.float32(a) for a in w_opt)
+        vx, vy, vz = (np.float32(a / depth_m) for a in v_opt)
+        # p / depth = d + tau (w x d) + tau v / depth, with d = (x, y, 1)
+        pz = 1.0 + tau * ((wx * y - wy * x) + vz)
+        f = np.float32(self.k[1, 1])
+        px = x + tau * ((wy - wz * y) + vx)
+        px *= f
+        px /= pz
+        px += np.float32((self.render_width - 1) / 2.0)
+        py = y + tau * ((wz * x - wx) + vy)
+        py *= f
+        py /= pz
+        py += np.float32((self.render_height - 1) / 2.0)
+        return px, py

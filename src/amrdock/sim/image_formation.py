@@ -31,7 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from amrdock.config.scenario import CameraNoise
-from amrdock.perception.image_ops import gaussian_blur, jpeg_roundtrip
+from amrdock.perception.image_ops import gaussian_blur, jpeg_roundtrip, lookup
 
 __all__ = ["DISPLAY_GAMMA", "REAL_FORMATION", "ImageFormation", "formation_active"]
 
@@ -72,16 +72,17 @@ def formation_active(noise: CameraNoise) -> bool:
 class ImageFormation:
     """Linear-light blur, exposure, noise, transfer curve and JPEG of one camera (module docstring)."""
 
-    N_BANK = 4
+    N_BANK = 2
 
     def __init__(self, noise: CameraNoise, shape: tuple[int, int, int], rng: np.random.Generator) -> None:
         """``shape``: ``(H, W, 3)`` of the frames; ``rng``: the camera's generator."""
         self.noise, self.rng = noise, rng
         self.shape = shape
         n = int(np.prod(shape))
-        self._bank: F32 | None = None
+        self._n = n
+        self._bank: F32 | None = None  # frames of twice the length: a frame is a slice (no copy)
         if noise.pixel_std > 0.0 or noise.shot_noise > 0.0:
-            self._bank = rng.standard_normal((self.N_BANK, n), dtype=np.float32)
+            self._bank = rng.standard_normal((self.N_BANK, 2 * n), dtype=np.float32)
         self._decode = (255.0 * (np.arange(256) / 255.0) ** DISPLAY_GAMMA).astype(np.float32)  # v -> DN
         grid = np.arange(_GRID * 255 + 1) / (_GRID * 255.0)
         self._encode = np.rint(255.0 * grid ** (1.0 / noise.gamma)).clip(0, 255).astype(np.uint8)
@@ -91,23 +92,28 @@ class ImageFormation:
         """One frame of standard-normal noise ``(H, W, 3)`` (a bank frame, rolled)."""
         assert self._bank is not None
         k = int(self.rng.integers(self.N_BANK))
-        off = int(self.rng.integers(self._bank.shape[1]))
-        rolled: F32 = np.roll(self._bank[k], off).reshape(self.shape)
-        return rolled
+        off = int(self.rng.integers(self._n))
+        frame: F32 = self._bank[k, off : off + self._n].reshape(self.shape)
+        return frame
 
     def apply(self, image: U8) -> U8:
         """The formed frame ``(H, W, 3)`` uint8 of a rendered frame of the same shape."""
         t0 = time.perf_counter()
         nz = self.noise
-        s = gaussian_blur(self._decode[image], nz.blur_sigma_px)  # linear DN, 0-255
+        s = gaussian_blur(lookup(image, self._decode), nz.blur_sigma_px)  # linear DN, 0-255
         if nz.exposure != 1.0:
             s *= np.float32(nz.exposure)
             np.minimum(s, 255.0, out=s)
         if self._bank is not None:
-            var = np.float32(nz.pixel_std**2) + np.float32(nz.shot_noise) * s
-            s += np.sqrt(var) * self._normal()
+            std = s * np.float32(nz.shot_noise)  # variance, then standard deviation, then noise
+            std += np.float32(nz.pixel_std**2)
+            np.sqrt(std, out=std)
+            std *= self._normal()
+            s += std
         np.clip(s, 0.0, 255.0, out=s)
-        out = self._encode[np.rint(_GRID * s).astype(np.int32)]
+        s *= np.float32(_GRID)
+        s += np.float32(0.5)
+        out = self._encode.take(s.astype(np.uint16))
         if nz.jpeg_quality > 0:
             out = jpeg_roundtrip(out, nz.jpeg_quality)
         self.last_ms = 1e3 * (time.perf_counter() - t0)
