@@ -2,7 +2,7 @@
 
 Usage::
 
-    .venv/bin/python benchmarks/bench_camera_formation.py [--frames 30] [--data ../shared/testdata/opencv_aruco_charuco]
+    .venv/bin/python benchmarks/bench_camera_formation.py [--frames 30] [--data DIR]
 
 Renders ``benchmark_room-v1`` (the pinhole camera, no calibration error) with the
 image formation of :data:`amrdock.sim.image_formation.REAL_FORMATION` and runs
