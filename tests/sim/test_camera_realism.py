@@ -244,22 +244,3 @@ def test_default_camera_noise_is_a_pinhole_with_exact_camera_info(room: Scenario
     _, info, sensor = _grab(room, room.staging_in_map())
     np.testing.assert_array_equal(info.k.reshape(3, 3), sensor.spec.camera_matrix())
     assert not np.any(info.d) and sensor.formation is None and not sensor.lens.distorted
-
-
-def test_markers_the_lens_calibration_cannot_be_trusted_with_are_left_out(room: Scenario, robot) -> None:  # type: ignore[no-untyped-def]
-    """Through a wide lens, a marker at the image edge (where a 10 % distortion residual is
-    several px) is left out while a central one is in view; a pinhole keeps both."""
-    from amrdock.perception.detector import Detection
-    from amrdock.perception.dock_pose import DockPoseEstimator
-    from amrdock.perception.docks import dock_database_from_scenario
-
-    rig = dock_database_from_scenario(room).dock(room.docks[0].id)[1].rig()
-    k = robot.camera.camera_matrix()
-    square = np.array([[-40.0, -40.0], [40.0, -40.0], [40.0, 40.0], [-40.0, 40.0]])
-    centre = Detection(7, square + np.array([320.0, 240.0]), "DICT_5X5_250")
-    edge = Detection(8, square + np.array([590.0, 240.0]), "DICT_5X5_250")
-    wide = DockPoseEstimator(rig, PinholeCamera(k, np.array(WIDE)), robot.camera.optical_in_base)
-    pinhole = DockPoseEstimator(rig, PinholeCamera(k), robot.camera.optical_in_base)
-    assert [d.marker_id for d in wide._trusted([centre, edge])] == [7]
-    assert [d.marker_id for d in wide._trusted([edge])] == [8]  # the best one is always kept
-    assert [d.marker_id for d in pinhole._trusted([centre, edge])] == [7, 8]

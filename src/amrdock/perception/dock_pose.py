@@ -95,13 +95,6 @@ class DockPoseParams:
     (``ema_coef`` is Nav2's ``filter_coef``). ``process_noise_*`` and
     ``odom_*``: the Kalman filter's random walk per second and the fixed
     frame's odometry drift per metre / radian of base motion.
-    ``distortion_residual`` / ``max_distortion_error_px``: through a distorting
-    lens, a marker whose corners the calibrated distortion moves by ``d`` px
-    may be off by ``distortion_residual * d`` (a calibration's relative error
-    on its coefficients grows with the displacement, i.e. toward the image
-    edges); a marker whose worst corner exceeds ``max_distortion_error_px`` is
-    left out of the fit while a marker below it is in view (the one with the
-    least expected error is always kept). No effect without distortion.
     """
 
     planar: bool = True
@@ -122,8 +115,6 @@ class DockPoseParams:
     odom_drift_per_m: float = field(default=0.005, metadata=rule(ge=0.0))
     odom_yaw_drift_rad_per_m: float = field(default=0.001, metadata=rule(ge=0.0))
     odom_yaw_drift_per_rad: float = field(default=0.005, metadata=rule(ge=0.0))
-    distortion_residual: float = field(default=0.1, metadata=rule(ge=0.0, le=1.0))
-    max_distortion_error_px: float = field(default=2.0, metadata=rule(gt=0.0))
 
 
 @dataclass(frozen=True, slots=True)
@@ -203,24 +194,10 @@ class DockPoseEstimator:
         self._next_uid = 0
 
     # ------------------------------------------------------------ measurement
-    def _trusted(self, detections: Sequence[Detection]) -> Sequence[Detection]:
-        """``detections`` without the markers the lens calibration makes untrustworthy
-        (:class:`DockPoseParams`: ``max_distortion_error_px``)."""
-        cam = self.camera
-        if not cam.distorted or len(detections) < 2:
-            return detections
-        corners = np.stack([d.corners_px for d in detections])  # (M, 4, 2)
-        ideal = cam.undistort_px(corners.reshape(-1, 2)).reshape(corners.shape)
-        shift = np.linalg.norm(cam.distort_px(ideal) - ideal, axis=2).max(axis=1)  # (M,) px
-        err = self.params.distortion_residual * shift
-        limit = max(self.params.max_distortion_error_px, float(err.min()))
-        return [d for d, e in zip(detections, err, strict=True) if e <= limit]
-
     def measure(self, detections: Sequence[Detection], base_in_fixed: SE2) -> list[Measurement]:
         """Candidate contact poses of one frame, best first (one, or two if ambiguous)."""
         prm = self.params
         out: list[Measurement] = []
-        detections = self._trusted(detections)
         if prm.planar:
             sols = [
                 (s.rig_in_base, s.rig_in_camera, s.reproj_rms_px, s.information, s.n_markers)
