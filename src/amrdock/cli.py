@@ -58,6 +58,11 @@ def _add_bench(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         default=None,
         help="docking: run the baseline controllers on only the first K trials of each condition",
     )
+    p.add_argument(
+        "--only",
+        default=None,
+        help="docking, faults, relocalization: comma-separated conditions / methods / faults to run",
+    )
 
 
 def _add_live_flags(p: argparse.ArgumentParser) -> None:
@@ -416,6 +421,7 @@ def _cmd_bench(a: argparse.Namespace) -> int:
         data=a.data,
         report=a.report,
         baseline_trials=a.baseline_trials,
+        only=a.only,
     )
     if a.workers < 1:
         raise ConfigError("<command line>", "--workers", f"must be >= 1 (got {a.workers})")

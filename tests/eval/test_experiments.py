@@ -219,3 +219,23 @@ def test_baseline_trials_is_checked_and_only_for_docking() -> None:
     with pytest.raises(ConfigError, match="does not apply to bench approach"):
         make_config(get_experiment("approach"), baseline_trials=1)
     assert make_config(get_experiment("docking"), trials=3, baseline_trials=1).baseline_trials == 1
+
+
+def test_only_selects_conditions_methods_and_faults_by_name() -> None:
+    docking = get_experiment("docking")
+    cfg = make_config(docking, trials=2, only="camera_real,amrdock")
+    units = _units(cfg)
+    assert units and {(c, m) for c, m, _ in units} == {("camera_real", "amrdock")}
+    assert {k for _, _, k in units} == {0, 1}  # the same trial seeds as in a full run
+    with pytest.raises(ConfigError, match="--only: unknown nope"):
+        _units(make_config(docking, trials=2, only="nope"))
+    faults = get_experiment("faults")
+    assert faults.trial_count(make_config(faults, trials=3, only="camera_blackout_short")) == 3
+    with pytest.raises(ConfigError, match="does not apply to bench approach"):
+        make_config(get_experiment("approach"), only="x")
+
+
+def _units(config: Any) -> list[tuple[str, str, int]]:
+    from amrdock.eval.experiments import _docking_units
+
+    return _docking_units(config)

@@ -71,8 +71,11 @@ CONDITIONS: Mapping[str, str] = {
     "camera_real": "benchmark_room_camera_real-v1",
     "mount_error": "benchmark_room_mount-v1",
     "mount_error_taught": "benchmark_room_mount-v1",
+    # not in the issue's list: the calibration's principal-point error is a camera pan that no
+    # marker view can tell from the robot's yaw; the teach-in cancels it as it does a mount error
+    "camera_real_taught": "benchmark_room_camera_real-v1",
 }
-TAUGHT_CONDITIONS = frozenset({"mount_error_taught"})  # dock to a taught observation
+TAUGHT_CONDITIONS = frozenset({"mount_error_taught", "camera_real_taught"})  # dock to a taught observation
 COMMISSIONING_SEED = 1_000_003  # the teach-in run's seed: not one of the trials'
 
 

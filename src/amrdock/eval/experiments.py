@@ -48,7 +48,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TypeVar
 
 from amrdock.errors import ConfigError
 from amrdock.eval.trials import RunConfig, TrialFn, TrialResult, TrialsFile, execute_trials
@@ -71,8 +71,9 @@ __all__ = [
 ]
 
 Rows = list[dict[str, Any]]
+Unit = TypeVar("Unit", bound=tuple[Any, ...])
 Aggregator = Callable[[RunConfig, Sequence[TrialResult], "Path | None"], Rows]
-OPTIONAL_FLAGS = ("--scenario", "--params", "--report", "--data", "--baseline-trials")
+OPTIONAL_FLAGS = ("--scenario", "--params", "--report", "--data", "--baseline-trials", "--only")
 
 
 def _per_trial(config: RunConfig) -> int:
@@ -108,6 +109,26 @@ class Experiment:
         """The optional flags this experiment reads, in :data:`OPTIONAL_FLAGS` order."""
         extra = {"--scenario"} if self.default_scenario is not None else set()
         return tuple(f for f in OPTIONAL_FLAGS if f in self.flags or f in extra)
+
+
+def select_units(units: list[Unit], only: frozenset[str], names: Sequence[Sequence[str]]) -> list[Unit]:
+    """The ``units`` (tuples whose first fields are names, e.g. ``(condition, method, k)``)
+    that ``--only`` keeps: for each position ``i`` whose names ``names[i]`` meet ``only``,
+    only those; positions none of whose names were given are not filtered. An unknown
+    name is a :class:`ConfigError` listing the known ones."""
+    if not only:
+        return units
+    known = [n for group in names for n in group]
+    unknown = sorted(only - set(known))
+    if unknown:
+        raise ConfigError(
+            "<command line>", "--only", f"unknown {', '.join(unknown)} (known: {', '.join(known)})"
+        )
+    for i, group in enumerate(names):
+        chosen = only & set(group)
+        if chosen:
+            units = [u for u in units if u[i] in chosen]
+    return units
 
 
 _REGISTRY: dict[str, Experiment] = {}
@@ -146,6 +167,7 @@ def make_config(
     data: str | Path | None = None,
     report: str | Path | None = None,
     baseline_trials: int | None = None,
+    only: str | None = None,
 ) -> RunConfig:
     """The run's :class:`RunConfig` from the command line's values (``None`` = not given):
     defaults filled in; a flag the experiment does not read is a :class:`ConfigError`."""
@@ -155,6 +177,7 @@ def make_config(
         "--report": report,
         "--data": data,
         "--baseline-trials": baseline_trials,
+        "--only": only,
     }
     accepted = experiment.accepted_flags
     for flag, value in given.items():
@@ -174,6 +197,7 @@ def make_config(
         params=None if params is None else str(params),
         data=None if data_ref is None else str(data_ref),
         baseline_trials=baseline_trials,
+        only=None if only is None else ",".join(sorted({n.strip() for n in only.split(",") if n.strip()})),
     )
 
 
@@ -772,9 +796,10 @@ register(
 
 # ---- docking
 def _docking_units(config: RunConfig) -> list[tuple[str, str, int]]:
-    from amrdock.eval.bench_docking import docking_units  # noqa: PLC0415
+    from amrdock.eval.bench_docking import CONDITIONS, METHODS, docking_units  # noqa: PLC0415
 
-    return docking_units(config.trials, config.baseline_trials)
+    units = docking_units(config.trials, config.baseline_trials)
+    return select_units(units, config.only_names, [tuple(CONDITIONS), METHODS])
 
 
 def _docking_check(config: RunConfig) -> None:
@@ -822,7 +847,7 @@ register(
         default_trials=10,
         trial_count=lambda c: len(_docking_units(c)),
         describe=_docking_describe,
-        flags=frozenset({"--params", "--baseline-trials"}),
+        flags=frozenset({"--params", "--baseline-trials", "--only"}),
         check=_docking_check,
     )
 )
@@ -830,9 +855,14 @@ register(
 
 # ---- relocalization
 def _reloc_units(config: RunConfig) -> list[tuple[str, str, int]]:
-    from amrdock.eval.bench_relocalization import relocalization_units  # noqa: PLC0415
+    from amrdock.eval.bench_relocalization import (  # noqa: PLC0415
+        CONDITIONS,
+        VARIANTS,
+        relocalization_units,
+    )
 
-    return relocalization_units(config.trials)
+    units = relocalization_units(config.trials)
+    return select_units(units, config.only_names, [tuple(CONDITIONS), VARIANTS])
 
 
 def _reloc_check(config: RunConfig) -> None:
@@ -887,18 +917,24 @@ register(
         trial_count=lambda c: len(_reloc_units(c)),
         describe=_reloc_describe,
         summarize=_reloc_summary,
-        flags=frozenset({"--params"}),
+        flags=frozenset({"--params", "--only"}),
         check=_reloc_check,
     )
 )
 
 
 # ---- faults (issue #12: the fault matrix)
+def _fault_units(config: RunConfig) -> list[tuple[str, int]]:
+    from amrdock.eval.bench_faults import FAULTS, fault_units  # noqa: PLC0415
+
+    return select_units(fault_units(config.trials), config.only_names, [tuple(FAULTS)])
+
+
 def _faults_trial(config: RunConfig, index: int) -> TrialResult:
     from amrdock.config.scenario import load_scenario  # noqa: PLC0415
-    from amrdock.eval.bench_faults import fault_units, run_fault_trial  # noqa: PLC0415
+    from amrdock.eval.bench_faults import run_fault_trial  # noqa: PLC0415
 
-    fault, k = fault_units(config.trials)[index]
+    fault, k = _fault_units(config)[index]
     return run_fault_trial(
         load_scenario(config.scenario or "benchmark_room-v1"),
         fault,
@@ -920,9 +956,7 @@ def _faults_summary(rows: Rows) -> dict[str, Any]:
 
 
 def _faults_describe(config: RunConfig, index: int, result: TrialResult) -> str:
-    from amrdock.eval.bench_faults import fault_units  # noqa: PLC0415
-
-    fault, k = fault_units(config.trials)[index]
+    fault, k = _fault_units(config)[index]
     verdict = "safe" if result["safe"] else "UNSAFE"
     code = "correct" if result["correct_code"] else "WRONG CODE"
     crash = f", CRASH {result['crash']}" if result["crash"] else ""
@@ -930,9 +964,7 @@ def _faults_describe(config: RunConfig, index: int, result: TrialResult) -> str:
 
 
 def _faults_count(config: RunConfig) -> int:
-    from amrdock.eval.bench_faults import fault_units  # noqa: PLC0415
-
-    return len(fault_units(config.trials))
+    return len(_fault_units(config))
 
 
 register(
@@ -946,7 +978,7 @@ register(
         trial_count=_faults_count,
         describe=_faults_describe,
         summarize=_faults_summary,
-        flags=frozenset({"--params"}),
+        flags=frozenset({"--params", "--only"}),
         check=_docking_check,
     )
 )

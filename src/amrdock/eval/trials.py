@@ -62,6 +62,12 @@ class RunConfig:
     params: str | None = None
     data: str | None = None
     baseline_trials: int | None = None
+    only: str | None = None  # comma-separated names of conditions / methods / faults to run
+
+    @property
+    def only_names(self) -> frozenset[str]:
+        """The names given with ``--only`` (empty: everything)."""
+        return frozenset(n for n in (self.only or "").split(",") if n)
 
     def __post_init__(self) -> None:
         if self.trials < 1:
