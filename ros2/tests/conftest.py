@@ -149,6 +149,10 @@ class Spawner:
         """``amrdock ...`` of this (the ROS) venv."""
         return self._start([str(Path(sys.executable).parent / "amrdock"), *args], env)
 
+    def module(self, name: str, *args: str, env: dict[str, str] | None = None) -> Proc:
+        """``python -m <name>`` with this (the ROS venv's) python (e.g. ``amrdock_ros.stack_node``)."""
+        return self._start([sys.executable, "-m", name, *args], env)
+
     def _start(self, argv: list[str], env: dict[str, str] | None = None) -> Proc:
         p = Proc(argv, env)
         self.started.append(p)

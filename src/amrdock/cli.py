@@ -459,6 +459,8 @@ def _add_ros(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     s.add_argument("--no-ground-truth", action="store_true", help="no /ground_truth/* topics")
     s.add_argument("--wait-for-subscriber", metavar="TOPIC", default=None, help="start once TOPIC is read")
     _add_live_flags(s)
+    s.add_argument("--start-pose", default=None, metavar="X,Y,YAW_DEG", help="start pose in map, or 'staging'")
+    s.add_argument("--record", default=None, metavar="DIR", help="also write a rosbag2 MCAP (our recorder)")
 
 
 def _add_bag(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -517,6 +519,8 @@ def _cmd_ros(a: argparse.Namespace) -> int:
     argv += [] if a.seed is None else ["--seed", str(a.seed)]
     argv += [] if a.start is None else ["--start", a.start]
     argv += [] if a.wait_for_subscriber is None else ["--wait-for-subscriber", a.wait_for_subscriber]
+    argv += [] if a.start_pose is None else ["--start-pose", a.start_pose]
+    argv += [] if a.record is None else ["--record", a.record]
     flags = {"--fast": a.fast, "--no-camera": a.no_camera, "--no-odom-tf": a.no_odom_tf}
     flags["--no-ground-truth"] = a.no_ground_truth
     flags["--live"] = a.live

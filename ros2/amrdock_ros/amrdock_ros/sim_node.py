@@ -20,11 +20,13 @@ pitfall 7); SIGINT/SIGTERM end the run cleanly.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import signal
 import sys
 import time
 from collections.abc import Sequence
+from pathlib import Path
 from types import FrameType
 from typing import TYPE_CHECKING, Any
 
@@ -40,9 +42,11 @@ from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 
 from amrdock import messages as m
-from amrdock.config.scenario import load_scenario
+from amrdock.config.scenario import Scenario, load_scenario
+from amrdock.geometry.se2 import SE2
 from amrdock.errors import AmrdockError
 from amrdock.runtime.bus import GROUND_TRUTH_NS
+from amrdock.runtime.recorder import Recorder
 from amrdock.sim.session import SimSession, make_session
 from amrdock.sim.simulator import SimOptions
 from amrdock_ros.convert import from_ros, ros_class, ros_type_name, to_ros
@@ -174,6 +178,18 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--scenario", default="warehouse-v1", help="built-in id or scenario YAML path")
     ap.add_argument("--seed", type=int, default=None)
     ap.add_argument("--start", default=None, help="a start name of the scenario (default: its first)")
+    ap.add_argument(
+        "--start-pose",
+        default=None,
+        metavar="X,Y,YAW_DEG",
+        help="start base_footprint here in map (m, m, deg), or 'staging' (the first dock's staging pose)",
+    )
+    ap.add_argument(
+        "--record",
+        default=None,
+        metavar="DIR",
+        help="also write everything the simulator publishes and receives to a rosbag2 MCAP (amrdock's recorder)",
+    )
     ap.add_argument("--rate", type=float, default=1.0, help="real-time factor (default 1.0)")
     ap.add_argument("--fast", action="store_true", help="run as fast as possible (ignores --rate)")
     ap.add_argument("--no-camera", action="store_true", help="no camera image or camera_info")
@@ -207,15 +223,35 @@ def _start_live(session: SimSession, a: argparse.Namespace) -> LiveView:
     return live
 
 
+def _start_pose(text: str | None, scenario: Scenario) -> SE2 | None:
+    """``--start-pose``: ``x,y,yaw_deg`` in map, or ``staging`` (the first dock's staging pose)."""
+    if text is None:
+        return None
+    if text == "staging":
+        return scenario.staging_in_map(scenario.dock().id)
+    parts = text.split(",")
+    try:
+        x, y, yaw_deg = (float(v) for v in parts)
+    except ValueError:
+        raise AmrdockError(f"--start-pose: expected X,Y,YAW_DEG or 'staging' (got {text!r})") from None
+    return SE2(x, y, math.radians(yaw_deg))
+
+
 def run(a: argparse.Namespace) -> int:
     if not a.rate > 0 or not a.chunk_ms > 0:
         print("amrdock ros sim: error: --rate and --chunk-ms must be > 0", file=sys.stderr)
         return 2
     try:
         scenario = load_scenario(a.scenario)
+        start_pose = _start_pose(a.start_pose, scenario)
+        if a.record is not None and Path(a.record).exists():
+            raise AmrdockError(f"--record: {a.record} already exists; refusing to overwrite a recording")
         session = make_session(
-            scenario, seed=a.seed, options=SimOptions(camera=not a.no_camera, start=a.start)
+            scenario,
+            seed=a.seed,
+            options=SimOptions(camera=not a.no_camera, start=a.start, start_pose=start_pose),
         )
+        recorder = Recorder(a.record, session.bus) if a.record is not None else None
     except AmrdockError as exc:
         print(f"amrdock ros sim: error: {exc}", file=sys.stderr)
         return 1
@@ -286,6 +322,9 @@ def run(a: argparse.Namespace) -> int:
         ex.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
+        if recorder is not None:
+            recorder.close()
+            print(f"[amrdock sim] recorded {sum(recorder.counts.values())} messages to {a.record}", flush=True)
         session.close()
     return 0
 
