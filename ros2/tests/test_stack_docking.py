@@ -3,11 +3,13 @@
 Two real processes talk over Fast DDS only: the simulator starts the robot at the dock's
 staging pose, the stack hosts every node with :class:`amrdock_ros.host.RclpyHost`. The
 clients here are real rclpy: one gives ``/initialpose`` and checks ``/scan`` and
-``/aruco_markers`` against the scenario and ground truth; one sends DockRobot goals (cancel
-first, then a full dock checked against the true contact pose) and an UndockRobot goal.
+``/aruco_markers`` against the scenario and ground truth; one sends a DockRobot goal (a full
+dock checked against the true contact pose), an UndockRobot goal, then a DockRobot goal that
+it cancels.
 
 The tests of this module share the two processes and run in file order (the robot's state
-carries over: cancel, dock, undock), to keep the ROS suite within minutes on two cores.
+carries over: dock, undock back to the staging pose, cancel), to keep the ROS suite within
+minutes on two cores.
 """
 
 from __future__ import annotations
@@ -35,7 +37,7 @@ from amrdock.geometry.se2 import SE2
 from amrdock.geometry.se3 import SE3, quat_from_yaw, yaw_from_quat
 
 SCENARIO = "warehouse-v1"
-RATE = "0.5"  # real-time factor: slack for the stack process on a loaded two-core machine
+RATE = "0.25"  # real-time factor: slack for the stack process on a loaded two-core machine (see notes)
 SC = load_scenario(SCENARIO)
 DOCK = SC.dock()
 LATCHED = QoSProfile(
@@ -169,21 +171,6 @@ def _send(ros: Any, client: Any, goal: Any, feedback: list[Any]) -> Any:
     return gh
 
 
-def test_dock_robot_cancel_over_ros(robot: Any, ros: Any) -> None:
-    _localize(ros)
-    client = _dock_client(ros)
-    feedback: list[Any] = []
-    gh = _send(ros, client, _dock_goal(), feedback)
-    assert ros.spin_until(lambda: len(feedback) >= 3, 60), "no feedback"
-    cancel = gh.cancel_goal_async()
-    assert ros.spin_until(cancel.done, 20)
-    assert len(cancel.result().goals_canceling) == 1
-    res = gh.get_result_async()
-    assert ros.spin_until(res.done, 30), "no result after cancel"
-    assert res.result().status == GoalStatus.STATUS_CANCELED
-    assert not res.result().result.success
-
-
 def test_dock_robot_over_ros_docks_at_the_contact_pose(robot: Any, ros: Any) -> None:
     _localize(ros)
     truth: list[Any] = []
@@ -222,4 +209,19 @@ def test_undock_robot_over_ros(robot: Any, ros: Any) -> None:
     assert out.status == GoalStatus.STATUS_SUCCEEDED, (out.result.error_code, out.result.error_msg)
     assert ros.spin_until(lambda: bool(truth), 10)
     e = SC.contact_in_map(DOCK.id).inverse() * _se2(truth[-1].pose.pose)
-    assert math.hypot(e.x, e.y) > 0.2, "the robot left the dock"
+    assert math.hypot(e.x, e.y) > 0.5, "the robot backed out to the staging pose"
+
+
+def test_dock_robot_cancel_over_ros(robot: Any, ros: Any) -> None:
+    _localize(ros)
+    client = _dock_client(ros)
+    feedback: list[Any] = []
+    gh = _send(ros, client, _dock_goal(), feedback)
+    assert ros.spin_until(lambda: len(feedback) >= 3, 60), "no feedback"
+    cancel = gh.cancel_goal_async()
+    assert ros.spin_until(cancel.done, 20)
+    assert len(cancel.result().goals_canceling) == 1
+    res = gh.get_result_async()
+    assert ros.spin_until(res.done, 30), "no result after cancel"
+    assert res.result().status == GoalStatus.STATUS_CANCELED
+    assert not res.result().result.success
