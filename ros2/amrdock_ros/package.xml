@@ -3,7 +3,7 @@
 <package format="3">
   <name>amrdock_ros</name>
   <version>0.1.0</version>
-  <description>ROS 2 nodes over the amrdock stack: the MuJoCo simulator as a ROS 2 robot (sim_node)</description>
+  <description>ROS 2 nodes over the amrdock stack: the MuJoCo simulator as a ROS 2 robot (sim_node) and the stack's nodes (stack)</description>
   <maintainer email="dev@amrdock.invalid">amrdock</maintainer>
   <license>Apache-2.0</license>
 
@@ -16,6 +16,14 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>amrdock_interfaces</exec_depend>
+  <exec_depend>nav2_msgs</exec_depend>
+  <exec_depend>ros2_aruco_interfaces</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>action_msgs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

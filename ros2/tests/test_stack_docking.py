@@ -212,6 +212,57 @@ def test_undock_robot_over_ros(robot: Any, ros: Any) -> None:
     assert math.hypot(e.x, e.y) > 0.5, "the robot backed out to the staging pose"
 
 
+def test_parameters_are_declared_with_the_core_names(robot: Any, ros: Any) -> None:
+    from rcl_interfaces.srv import GetParameters, ListParameters
+
+    from amrdock.stack.config import load_stack_config
+    from amrdock_ros.params import node_parameters
+
+    config = load_stack_config("amr-v1")  # what the stack process loaded (its --params default)
+    want = node_parameters(config, "ekf_filter_node")
+    names = sorted(want)[:5]
+    get = ros.node.create_client(GetParameters, "/ekf_filter_node/get_parameters")
+    assert ros.spin_until(get.service_is_ready, 30)
+    fut = get.call_async(GetParameters.Request(names=names))
+    assert ros.spin_until(fut.done, 20)
+    values = fut.result().values
+    for name, v in zip(names, values, strict=True):
+        got = {1: v.bool_value, 2: v.integer_value, 3: v.double_value, 4: v.string_value}.get(v.type)
+        if v.type in (1, 2, 3, 4):
+            assert got == pytest.approx(want[name]) if v.type == 3 else got == want[name], name
+    lst = ros.node.create_client(ListParameters, "/navigation/list_parameters")
+    assert ros.spin_until(lst.service_is_ready, 30)
+    fut2 = lst.call_async(ListParameters.Request())
+    assert ros.spin_until(fut2.done, 20)
+    listed = set(fut2.result().result.names)
+    assert {n for n in listed if n.startswith("planner_server.")}, sorted(listed)[:20]
+    assert set(node_parameters(config, "navigation")) <= listed
+
+
+def test_navigate_to_pose_over_ros(robot: Any, ros: Any) -> None:
+    """amrdock's navigation serves Nav2's navigate_to_pose: a goal 0.3 m sideways of the staging pose."""
+    from nav2_msgs.action import NavigateToPose
+
+    client = ActionClient(ros.node, NavigateToPose, "navigate_to_pose")
+    assert ros.spin_until(client.server_is_ready, 30)
+    staging = SC.staging_in_map(DOCK.id)
+    target = staging * SE2(0.0, 0.3, 0.0)
+    goal = NavigateToPose.Goal()
+    goal.pose.header.frame_id = "map"
+    goal.pose.pose.position.x, goal.pose.pose.position.y = target.x, target.y
+    q = quat_from_yaw(target.yaw)
+    o = goal.pose.pose.orientation
+    o.x, o.y, o.z, o.w = (float(v) for v in q)
+    feedback: list[Any] = []
+    fut = client.send_goal_async(goal, feedback_callback=lambda f: feedback.append(f.feedback))
+    assert ros.spin_until(fut.done, 30) and fut.result().accepted
+    res = fut.result().get_result_async()
+    assert ros.spin_until(res.done, 120), f"no result; feedback {len(feedback)}"
+    out = res.result()
+    assert out.status == GoalStatus.STATUS_SUCCEEDED, (out.result.error_code, out.result.error_msg)
+    assert feedback and feedback[-1].current_pose.header.frame_id == "map"
+
+
 def test_dock_robot_cancel_over_ros(robot: Any, ros: Any) -> None:
     _localize(ros)
     client = _dock_client(ros)

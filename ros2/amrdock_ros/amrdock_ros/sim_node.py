@@ -39,6 +39,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock
 
 from amrdock import messages as m
@@ -262,7 +263,7 @@ def run(a: argparse.Namespace) -> int:
 
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    rclpy.init(args=sys.argv, signal_handler_options=SignalHandlerOptions.NO)  # --ros-args, if any
     node = Node("amrdock_sim")
     bridge = SimNode(node, session, odom_tf=not a.no_odom_tf, ground_truth=not a.no_ground_truth)
     live = _start_live(session, a) if a.live else None
@@ -330,7 +331,9 @@ def run(a: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    return run(_parser().parse_args(argv))
+    """Entry point; ``--ros-args ...`` (what ``ros2 run`` / ``ros2 launch`` append) is left to rclpy."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    return run(_parser().parse_args(remove_ros_args(args=["prog", *args])[1:]))
 
 
 if __name__ == "__main__":

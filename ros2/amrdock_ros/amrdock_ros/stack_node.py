@@ -35,6 +35,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np
 import rclpy
 from rclpy.signals import SignalHandlerOptions
+from rclpy.utilities import remove_ros_args
 
 from amrdock.config.scenario import load_scenario
 from amrdock.description.robot import load_robot
@@ -148,7 +149,7 @@ def run(a: argparse.Namespace) -> int:
 
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    rclpy.init(args=sys.argv, signal_handler_options=SignalHandlerOptions.NO)  # --ros-args, if any
     host = RclpyHost(use_sim_time=not a.no_sim_time)
     try:
         start_s = _wait_for_clock(host, a.clock_timeout, stop)
@@ -182,7 +183,9 @@ def run(a: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    return run(_parser().parse_args(argv))
+    """Entry point; ``--ros-args ...`` (what ``ros2 run`` / ``ros2 launch`` append) is left to rclpy."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    return run(_parser().parse_args(remove_ros_args(args=["prog", *args])[1:]))
 
 
 if __name__ == "__main__":
