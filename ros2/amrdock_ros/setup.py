@@ -19,7 +19,7 @@ setup(
     zip_safe=True,
     maintainer="amrdock",
     maintainer_email="dev@amrdock.invalid",
-    description="ROS 2 nodes over the amrdock stack: the MuJoCo simulator as a ROS 2 robot, the stack as ROS 2 nodes",
+    description="ROS 2 nodes over the amrdock stack: the simulator as a ROS 2 robot, the stack as nodes",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [

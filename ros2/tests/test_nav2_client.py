@@ -14,12 +14,12 @@ import pytest
 
 pytest.importorskip("rclpy", reason="ROS 2 venv absent: run `make ros`")
 
+from amrdock_ros.actions import NavigateToPoseClient
 from geometry_msgs.msg import PoseStamped
 
 from amrdock.geometry.se2 import SE2
 from amrdock.stack.action import GoalStatus
 from amrdock.stack.nodes.navigation import NavErrorCode, NavigateToPoseGoal
-from amrdock_ros.actions import NavigateToPoseClient
 
 
 @pytest.fixture
@@ -129,7 +129,9 @@ def test_docking_server_approaches_through_nav2(spawn: Any, ros: Any) -> None:
     feedback: list[Any] = []
     fut = client.send_goal_async(goal, feedback_callback=lambda f: feedback.append(f.feedback.state))
     assert ros.spin_until(fut.done, 20) and fut.result().accepted
-    assert ros.spin_until(lambda: bool(echoed), 30), f"no NavigateToPose goal reached Nav2; feedback {feedback}"
+    assert ros.spin_until(lambda: bool(echoed), 30), (
+        f"no NavigateToPose goal reached Nav2; feedback {feedback}"
+    )
     sent = echoed[0]
     assert sent.header.frame_id == "map"
     assert (sent.pose.position.x, sent.pose.position.y) == pytest.approx((staging.x, staging.y), abs=1e-6)

@@ -16,7 +16,16 @@ from amrdock.runtime.bag_read import bag_summary
 def test_ros_sim_records_through_our_recorder(tmp_path: Path, ros_other_domain: Any, spawn: Any) -> None:
     bag = tmp_path / "sim_bag"
     domain = {"ROS_DOMAIN_ID": str(ros_other_domain.context.get_domain_id())}
-    args = ("--scenario", "benchmark_room-v1", "--no-camera", "--fast", "--duration", "2", "--record", str(bag))
+    args = (
+        "--scenario",
+        "benchmark_room-v1",
+        "--no-camera",
+        "--fast",
+        "--duration",
+        "2",
+        "--record",
+        str(bag),
+    )
     proc = spawn.cli("ros", "sim", *args, env=domain)
     assert proc.wait_for_line("[amrdock sim] ready", 60), proc.output()
     assert ros_other_domain.spin_until(lambda: proc.p.poll() is not None, 60), proc.output()

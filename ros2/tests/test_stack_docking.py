@@ -64,7 +64,7 @@ def _se3(pose: Any) -> SE3:
 def robot(spawn_module: Any) -> Iterator[tuple[Any, Any]]:
     sim = spawn_module.cli("ros", "sim", "--scenario", SCENARIO, "--start-pose", "staging", "--rate", RATE)
     assert sim.wait_for_line("[amrdock sim] ready", 120), sim.output()
-    stack = spawn_module.module("amrdock_ros.stack_node", "--scenario", SCENARIO)
+    stack = spawn_module.cli("ros", "stack", "--scenario", SCENARIO)
     assert stack.wait_for_line("[amrdock stack] ready", 120), stack.output() + sim.output()
     yield sim, stack
     assert stack.stop() == 0, stack.output()
@@ -181,7 +181,11 @@ def test_dock_robot_over_ros_docks_at_the_contact_pose(robot: Any, ros: Any) -> 
     res = gh.get_result_async()
     assert ros.spin_until(res.done, 150), f"no result; last feedback {feedback[-1:]}"
     out = res.result()
-    assert out.status == GoalStatus.STATUS_SUCCEEDED, (out.status, out.result.error_code, out.result.error_msg)
+    assert out.status == GoalStatus.STATUS_SUCCEEDED, (
+        out.status,
+        out.result.error_code,
+        out.result.error_msg,
+    )
     assert out.result.success and out.result.error_code == 0
     states = [f.state for f in feedback]
     assert STATE.CONTROLLING in states and STATE.WAIT_FOR_CHARGE in states, states
@@ -213,10 +217,10 @@ def test_undock_robot_over_ros(robot: Any, ros: Any) -> None:
 
 
 def test_parameters_are_declared_with_the_core_names(robot: Any, ros: Any) -> None:
+    from amrdock_ros.params import node_parameters
     from rcl_interfaces.srv import GetParameters, ListParameters
 
     from amrdock.stack.config import load_stack_config
-    from amrdock_ros.params import node_parameters
 
     config = load_stack_config("amr-v1")  # what the stack process loaded (its --params default)
     want = node_parameters(config, "ekf_filter_node")

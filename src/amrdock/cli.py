@@ -459,8 +459,11 @@ def _add_ros(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     s.add_argument("--no-ground-truth", action="store_true", help="no /ground_truth/* topics")
     s.add_argument("--wait-for-subscriber", metavar="TOPIC", default=None, help="start once TOPIC is read")
     _add_live_flags(s)
-    s.add_argument("--start-pose", default=None, metavar="X,Y,YAW_DEG", help="start pose in map, or 'staging'")
+    s.add_argument("--start-pose", default=None, metavar="X,Y,YAW_DEG", help="start in map, or 'staging'")
     s.add_argument("--record", default=None, metavar="DIR", help="also write a rosbag2 MCAP (our recorder)")
+    # prefix "+": every argument, --help included, is left to amrdock_ros.stack_node
+    k = rsub.add_parser("stack", help="the stack as ROS 2 nodes (amrdock_ros stack)", prefix_chars="+")
+    k.add_argument("stack_args", nargs=argparse.REMAINDER, help="passed to amrdock_ros.stack_node")
 
 
 def _add_bag(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -514,6 +517,9 @@ def _ros_python() -> Path:
 
 def _cmd_ros(a: argparse.Namespace) -> int:
     py = _ros_python()
+    if a.ros_command == "stack":
+        sys.stdout.flush()
+        os.execv(str(py), [str(py), "-m", "amrdock_ros.stack_node", *a.stack_args])
     argv = [str(py), "-m", "amrdock_ros.sim_node", "--scenario", a.scenario, "--rate", str(a.rate)]
     argv += ["--duration", str(a.duration)]
     argv += [] if a.seed is None else ["--seed", str(a.seed)]

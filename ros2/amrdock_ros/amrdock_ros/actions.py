@@ -26,12 +26,19 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Generic, TypeVar
 
+import numpy as np
 from rclpy.action import ActionClient, ActionServer, CancelResponse, GoalResponse
 from rclpy.node import Node as RosNode
 from rclpy.task import Future
 
 from amrdock import messages as m
-from amrdock.docking import DockRobotFeedback, DockRobotGoal, DockRobotResult, UndockRobotGoal, UndockRobotResult
+from amrdock.docking import (
+    DockRobotFeedback,
+    DockRobotGoal,
+    DockRobotResult,
+    UndockRobotGoal,
+    UndockRobotResult,
+)
 from amrdock.geometry.se2 import SE2
 from amrdock.geometry.se3 import quat_from_yaw, yaw_from_quat
 from amrdock.stack.action import GoalHandle, GoalStatus
@@ -47,6 +54,7 @@ from amrdock_ros.convert import ros_class, to_ros
 
 __all__ = [
     "DockingActions",
+    "NavHandle",
     "NavigateToPoseClient",
     "NavigationActions",
     "pose_stamped_from_se2",
@@ -65,8 +73,6 @@ R = TypeVar("R")
 def se2_from_pose_stamped(p: Any) -> SE2:
     """The planar pose ``(x, y, yaw)`` of a ``geometry_msgs/PoseStamped`` (its frame is the caller's)."""
     q = p.pose.orientation
-    import numpy as np
-
     return SE2(p.pose.position.x, p.pose.position.y, yaw_from_quat(np.array([q.x, q.y, q.z, q.w])))
 
 
@@ -82,8 +88,8 @@ def pose_stamped_from_se2(pose: SE2, frame_id: str, stamp_ns: int) -> Any:
 def _duration(seconds: float) -> Any:
     d = ros_class("builtin_interfaces/msg/Duration")()
     s = max(0.0, seconds)
-    d.sec = int(math.floor(s))
-    d.nanosec = min(int(round((s - d.sec) * 1e9)), 999_999_999)
+    d.sec = math.floor(s)
+    d.nanosec = min(round((s - d.sec) * 1e9), 999_999_999)
     return d
 
 
@@ -127,8 +133,7 @@ class _Bridge(Generic[G, F, R]):
         self.goals += 1
         entry: _Active[G, F, R] = _Active(ros_goal, core, Future())
         self._active.append(entry)
-        result = await entry.done
-        return result
+        return await entry.done
 
     def poll(self, _now_ns: int = 0) -> None:
         """Forward cancel requests and feedback; end the ROS goals whose core goal has ended."""
@@ -137,7 +142,11 @@ class _Bridge(Generic[G, F, R]):
             core, rg = e.core, e.ros_goal
             if rg.is_cancel_requested and not core.done and core.status is not GoalStatus.CANCELING:
                 core.cancel()
-            if self._feedback is not None and core.feedback is not None and core.feedback is not e.feedback_sent:
+            if (
+                self._feedback is not None
+                and core.feedback is not None
+                and core.feedback is not e.feedback_sent
+            ):
                 e.feedback_sent = core.feedback
                 if rg.is_active:
                     rg.publish_feedback(self._feedback(core.feedback))
@@ -162,8 +171,8 @@ class DockingActions:
     """``dock_robot`` and ``undock_robot`` (nav2_msgs) served by a :class:`DockingNode`."""
 
     def __init__(self, ros: RosNode, docking: DockingNode, now_ns: Callable[[], int]) -> None:
-        dock_t = ros_class(DOCK_ACTION)
-        undock_t = ros_class(UNDOCK_ACTION)
+        dock_t: Any = ros_class(DOCK_ACTION)
+        undock_t: Any = ros_class(UNDOCK_ACTION)
 
         def dock_goal(req: Any) -> DockRobotGoal:
             return DockRobotGoal(
@@ -185,7 +194,11 @@ class DockingActions:
         def dock_result(res: DockRobotResult | None, status: GoalStatus) -> Any:
             msg = dock_t.Result()
             if res is None:
-                msg.success, msg.error_code, msg.error_msg = False, 999, f"ended {status.name} without a result"
+                msg.success, msg.error_code, msg.error_msg = (
+                    False,
+                    999,
+                    f"ended {status.name} without a result",
+                )
             else:
                 msg.success, msg.error_code = bool(res.success), int(res.error_code)
                 msg.num_retries, msg.error_msg = int(res.num_retries), res.error_msg
@@ -194,9 +207,17 @@ class DockingActions:
         def undock_result(res: UndockRobotResult | None, status: GoalStatus) -> Any:
             msg = undock_t.Result()
             if res is None:
-                msg.success, msg.error_code, msg.error_msg = False, 999, f"ended {status.name} without a result"
+                msg.success, msg.error_code, msg.error_msg = (
+                    False,
+                    999,
+                    f"ended {status.name} without a result",
+                )
             else:
-                msg.success, msg.error_code, msg.error_msg = bool(res.success), int(res.error_code), res.error_msg
+                msg.success, msg.error_code, msg.error_msg = (
+                    bool(res.success),
+                    int(res.error_code),
+                    res.error_msg,
+                )
             return msg
 
         self.dock: _Bridge[DockRobotGoal, DockRobotFeedback, DockRobotResult] = _Bridge(
@@ -213,7 +234,9 @@ class DockingActions:
             UNDOCK_ACTION,
             "undock_robot",
             send=lambda req, now: docking.send_undock(
-                UndockRobotGoal(dock_type=str(req.dock_type), max_undocking_time_s=float(req.max_undocking_time)),
+                UndockRobotGoal(
+                    dock_type=str(req.dock_type), max_undocking_time_s=float(req.max_undocking_time)
+                ),
                 now,
             ),
             feedback=None,
@@ -234,7 +257,7 @@ class NavigationActions:
     """``navigate_to_pose`` (nav2_msgs) served by amrdock's :class:`NavigationNode` (pose in ``map``)."""
 
     def __init__(self, ros: RosNode, nav: NavigationNode, now_ns: Callable[[], int]) -> None:
-        nav_t = ros_class(NAV_ACTION)
+        nav_t: Any = ros_class(NAV_ACTION)
 
         def feedback(fb: NavigateToPoseFeedback) -> Any:
             msg = nav_t.Feedback()
@@ -250,7 +273,10 @@ class NavigationActions:
         def result(res: NavigateToPoseResult | None, status: GoalStatus) -> Any:
             msg = nav_t.Result()
             if res is None:
-                msg.error_code, msg.error_msg = int(NavErrorCode.UNKNOWN), f"ended {status.name} without a result"
+                msg.error_code, msg.error_msg = (
+                    int(NavErrorCode.UNKNOWN),
+                    f"ended {status.name} without a result",
+                )
             else:
                 msg.error_code, msg.error_msg = int(res.error_code), res.error_msg
             return msg
@@ -296,7 +322,8 @@ class NavigateToPoseClient:
         if not self.client.server_is_ready():
             self._end(handle, GoalStatus.ABORTED, NavErrorCode.UNKNOWN, "navigate_to_pose: no action server")
             return handle
-        req = ros_class(NAV_ACTION).Goal()
+        nav_t: Any = ros_class(NAV_ACTION)
+        req = nav_t.Goal()
         req.pose = pose_stamped_from_se2(goal.pose, "map", now_ns)
         self.sent += 1
         self.client.send_goal_async(req).add_done_callback(lambda f: self._on_accepted(handle, f))

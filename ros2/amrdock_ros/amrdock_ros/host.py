@@ -10,8 +10,9 @@ default), with
   from the wheels) is delivered *inside this process only*, between hosted nodes, and a
   warning names it;
 * a timer of ``period_ns`` on the node's ROS clock (sim time from ``/clock`` when the
-  host uses sim time: one ``/clock`` subscription per process, see :meth:`RclpyHost.ros_node`). The first tick waits until the clock has started and ``phase_ns``
-  has passed since then (rclpy timers have no phase); no tick runs at clock 0;
+  host uses sim time: one ``/clock`` subscription per process, see
+  :meth:`RclpyHost.ros_node`). The first tick waits until the clock has started and
+  ``phase_ns`` has passed since then (rclpy timers have no phase); no tick runs at clock 0;
 * parameters declared read-only from the same ROS 2 parameter file as the core
   (:mod:`amrdock_ros.params`), so ``ros2 param list`` shows what the node runs with.
 
@@ -30,6 +31,7 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import ROSClock
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
@@ -37,7 +39,6 @@ from rclpy.node import Node as RosNode
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.time_source import TimeSource
-from rcl_interfaces.msg import ParameterDescriptor
 
 from amrdock import messages as m
 from amrdock.errors import AmrdockError
@@ -205,7 +206,10 @@ class RclpyHost:
             cls = _ros_type(port.msgtype)
             if cls is None:
                 hosted.local_only.add(port.topic)
-                self._warn(f"{spec.name}: {remap(port.topic)} ({ros_type_name(port.msgtype)}) is not installed: in-process only")
+                type_name = ros_type_name(port.msgtype)
+                self._warn(
+                    f"{spec.name}: {remap(port.topic)} ({type_name}) is not installed: in-process only"
+                )
                 continue
             hosted.pubs[port.topic] = ros.create_publisher(cls, remap(port.topic), port_qos(port))
         for port in spec.inputs:

@@ -44,8 +44,8 @@ from rosgraph_msgs.msg import Clock
 
 from amrdock import messages as m
 from amrdock.config.scenario import Scenario, load_scenario
-from amrdock.geometry.se2 import SE2
 from amrdock.errors import AmrdockError
+from amrdock.geometry.se2 import SE2
 from amrdock.runtime.bus import GROUND_TRUTH_NS
 from amrdock.runtime.recorder import Recorder
 from amrdock.sim.session import SimSession, make_session
@@ -189,7 +189,7 @@ def _parser() -> argparse.ArgumentParser:
         "--record",
         default=None,
         metavar="DIR",
-        help="also write everything the simulator publishes and receives to a rosbag2 MCAP (amrdock's recorder)",
+        help="also write what the simulator publishes and receives to a rosbag2 MCAP (amrdock's recorder)",
     )
     ap.add_argument("--rate", type=float, default=1.0, help="real-time factor (default 1.0)")
     ap.add_argument("--fast", action="store_true", help="run as fast as possible (ignores --rate)")
@@ -325,7 +325,9 @@ def run(a: argparse.Namespace) -> int:
         rclpy.try_shutdown()
         if recorder is not None:
             recorder.close()
-            print(f"[amrdock sim] recorded {sum(recorder.counts.values())} messages to {a.record}", flush=True)
+            print(
+                f"[amrdock sim] recorded {sum(recorder.counts.values())} messages to {a.record}", flush=True
+            )
         session.close()
     return 0
 

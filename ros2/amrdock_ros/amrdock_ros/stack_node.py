@@ -46,8 +46,9 @@ from amrdock.sim.mapping import world_map
 from amrdock.sim.world import build_world
 from amrdock.stack.build import Stack, build_stack
 from amrdock.stack.config import load_stack_config
-from amrdock.stack.nodes.docking import DockingNode, NavigateClient
-from amrdock_ros.actions import DockingActions, NavigateToPoseClient, NavigationActions
+from amrdock.stack.nodes.docking import DockingNode
+from amrdock.stack.nodes.navigation import NavigateToPoseGoal
+from amrdock_ros.actions import DockingActions, NavHandle, NavigateToPoseClient, NavigationActions
 from amrdock_ros.host import RclpyHost
 from amrdock_ros.params import node_parameters
 
@@ -95,7 +96,9 @@ class StackProcess:
         wanted = [n for n in a.nodes.split(",") if n] or list(self.stack.nodes)
         unknown = sorted(set(wanted) - set(self.stack.nodes))
         if unknown:
-            raise AmrdockError(f"--nodes: no node {', '.join(unknown)} (known: {', '.join(self.stack.nodes)})")
+            raise AmrdockError(
+                f"--nodes: no node {', '.join(unknown)} (known: {', '.join(self.stack.nodes)})"
+            )
         self.nav_client: NavigateToPoseClient | None = None
         action_name = a.navigate_action
         use_action = "docking_server" in wanted and (action_name is not None or "navigation" not in wanted)
@@ -103,7 +106,9 @@ class StackProcess:
         box: list[NavigateToPoseClient] = []
         if use_action:
             # the docking server approaches through a NavigateToPose action server over ROS
-            client: NavigateClient = lambda goal, now: box[0](goal, now)  # noqa: E731
+            def client(goal: NavigateToPoseGoal, now_ns: int) -> NavHandle:
+                return box[0](goal, now_ns)  # the client exists once the node is hosted
+
             old = self.stack.docking
             self.stack.nodes["docking_server"] = DockingNode(
                 docks, self.stack.tf, client, self.stack.config.docking_server, fixed_frame=old.fixed_frame
@@ -154,8 +159,10 @@ def run(a: argparse.Namespace) -> int:
     try:
         start_s = _wait_for_clock(host, a.clock_timeout, stop)
         if start_s is None:
-            print("amrdock_ros stack: error: no /clock (is the simulator running? --no-sim-time on a robot)",
-                  file=sys.stderr)
+            print(
+                "amrdock_ros stack: error: no /clock (is the simulator running? --no-sim-time on a robot)",
+                file=sys.stderr,
+            )
             return 1
         try:
             proc = StackProcess(a, host, start_s)

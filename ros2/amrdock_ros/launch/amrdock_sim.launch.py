@@ -49,5 +49,8 @@ def _nodes(ctx: LaunchContext) -> list[Node]:
 
 def generate_launch_description() -> LaunchDescription:
     return LaunchDescription(
-        [*(DeclareLaunchArgument(k, default_value=v) for k, v in ARGS.items()), OpaqueFunction(function=_nodes)]
+        [
+            *(DeclareLaunchArgument(k, default_value=v) for k, v in ARGS.items()),
+            OpaqueFunction(function=_nodes),
+        ]
     )

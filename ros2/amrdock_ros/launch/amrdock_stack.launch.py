@@ -4,7 +4,8 @@ UNTESTED HERE: ``launch`` / ``launch_ros`` are not on PyPI, so this file is only
 syntax-checked by amrdock's tests (``ros2/tests/test_launch_files.py``). On a Jazzy machine::
 
     ros2 launch amrdock_ros amrdock_stack.launch.py map:=/maps/site.yaml docks:=/maps/docks.yaml
-    ros2 launch amrdock_ros amrdock_stack.launch.py one_process:=true use_sim_time:=true scenario:=warehouse-v1
+    ros2 launch amrdock_ros amrdock_stack.launch.py one_process:=true use_sim_time:=true \
+        scenario:=warehouse-v1
 
 Arguments: ``params`` (the stack's ROS 2 parameter file, default amrdock's ``amr-v1``),
 ``map`` (map_server YAML), ``docks`` (dock database YAML), ``robot`` (robot description id or
@@ -69,7 +70,9 @@ def _nodes(ctx: LaunchContext) -> list[Node]:
     args = _stack_args(ctx)
     if LaunchConfiguration("one_process").perform(ctx).lower() in ("true", "1"):
         return [Node(package="amrdock_ros", executable="stack", arguments=args, output="screen")]
-    nodes = [n for n in NODES if not (n == "navigation" and LaunchConfiguration("navigate_action").perform(ctx))]
+    nodes = [
+        n for n in NODES if not (n == "navigation" and LaunchConfiguration("navigate_action").perform(ctx))
+    ]
     return [
         Node(
             package="amrdock_ros",
@@ -83,5 +86,8 @@ def _nodes(ctx: LaunchContext) -> list[Node]:
 
 def generate_launch_description() -> LaunchDescription:
     return LaunchDescription(
-        [*(DeclareLaunchArgument(k, default_value=v) for k, v in ARGS.items()), OpaqueFunction(function=_nodes)]
+        [
+            *(DeclareLaunchArgument(k, default_value=v) for k, v in ARGS.items()),
+            OpaqueFunction(function=_nodes),
+        ]
     )
