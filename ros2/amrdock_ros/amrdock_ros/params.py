@@ -7,16 +7,15 @@ declares: a section whose name is the node's is declared as is (``ekf_filter_nod
 ``frequency``), the other sections a node runs are declared under their section name
 (``navigation``'s ``planner_server.tolerance``, ``localizer``'s ``amcl.max_particles``),
 nested keys joined with ``.`` as ROS 2 does. Values ROS 2 parameters cannot hold (lists of
-lists, mixed lists, empty lists, ``None``) are declared as their YAML text.
+lists, mixed lists, empty lists, ``None``) are declared as their JSON text (YAML flow style).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import json
 import enum
 from typing import Any
-
-import yaml
 
 from amrdock.stack.config import LocalizerKind, StackConfig
 
@@ -56,7 +55,7 @@ def _ros_value(value: object) -> bool | int | float | str | list[Any]:
                 return list(value)
         if all(type(v) in (int, float) for v in value):
             return [float(v) for v in value]
-    return str(yaml.safe_dump(value, default_flow_style=True)).strip()
+    return json.dumps(value)
 
 
 def flatten(section: object, prefix: str = "") -> dict[str, bool | int | float | str | list[Any]]:
