@@ -15,6 +15,8 @@ import pytest
 pytest.importorskip("rclpy", reason="ROS 2 venv absent: run `make ros`")
 
 import rclpy
+from amrdock_ros.host import RclpyHost
+from amrdock_ros.params import flatten, node_parameters
 from geometry_msgs.msg import PoseStamped as RosPoseStamped
 from geometry_msgs.msg import TransformStamped as RosTransformStamped
 from rclpy.context import Context
@@ -25,8 +27,6 @@ from tf2_msgs.msg import TFMessage as RosTFMessage
 from amrdock import messages as m
 from amrdock.stack.node import NodeSpec, Outputs, Port
 from amrdock.stack.tf import TfBuffer
-from amrdock_ros.host import RclpyHost
-from amrdock_ros.params import flatten, node_parameters
 
 LATCHED = rclpy.qos.QoSProfile(
     depth=1,
@@ -189,7 +189,8 @@ def test_node_parameters_use_the_core_names() -> None:
     ekf = node_parameters(config, "ekf_filter_node")
     assert ekf and not any(k.startswith("ekf_filter_node.") for k in ekf)  # its own section: bare names
     nav = node_parameters(config, "navigation")
-    for section in ("navigator.", "controller_server.", "planner_server.", "global_costmap.", "local_costmap."):
+    sections = ("navigator.", "controller_server.", "planner_server.", "global_costmap.", "local_costmap.")
+    for section in sections:
         assert any(k.startswith(section) for k in nav), section
     loc = node_parameters(config, "localizer")
     assert any(k.startswith("neo_localization2_node.") for k in loc)  # amr-v1 runs the scan matcher

@@ -79,7 +79,8 @@ def _localize(ros: Any) -> None:
     wait for the localizer's pose."""
     poses: list[Any] = []
     ros.node.create_subscription(PoseWithCovarianceStamped, "/localization_pose", poses.append, 10)
-    if not _localized:
+    first = not _localized
+    if first:
         pub = ros.node.create_publisher(PoseWithCovarianceStamped, "/initialpose", 10)
         assert ros.spin_until(lambda: pub.get_subscription_count() > 0, 30), "no localizer on /initialpose"
         staging = SC.staging_in_map(DOCK.id)
@@ -96,10 +97,11 @@ def _localize(ros: Any) -> None:
         pub.publish(msg)
         _localized.append(True)
     assert ros.spin_until(lambda: len(poses) >= 3, 60), "the localizer published no pose"
-    est = _se2(poses[-1].pose.pose)
-    staging = SC.staging_in_map(DOCK.id)
     assert poses[-1].header.frame_id == "map"
-    assert math.hypot(est.x - staging.x, est.y - staging.y) < 0.15, (est, staging)
+    if first:  # later tests start wherever the previous one left the robot
+        est = _se2(poses[-1].pose.pose)
+        staging = SC.staging_in_map(DOCK.id)
+        assert math.hypot(est.x - staging.x, est.y - staging.y) < 0.15, (est, staging)
 
 
 def test_scan_and_aruco_markers_match_the_scenario(robot: Any, ros: Any) -> None:

@@ -13,8 +13,8 @@ lists, mixed lists, empty lists, ``None``) are declared as their JSON text (YAML
 from __future__ import annotations
 
 import dataclasses
-import json
 import enum
+import json
 from typing import Any
 
 from amrdock.stack.config import LocalizerKind, StackConfig
