@@ -101,7 +101,8 @@ def main() -> int:
     stack_args = ["ros", "stack", "--scenario", a.scenario]
     runs = [sim_args, stack_args]
     if a.split_perception:
-        names = "ekf_filter_node,scan_merger,localizer,navigation,docking_server,safety,cmd_vel_mux"
+        names = "ekf_filter_node,scan_merger,localizer,localization_monitor,navigation,"
+        names += "docking_server,safety,cmd_vel_mux"
         runs = [sim_args, [*stack_args, "--nodes", names], [*stack_args, "--nodes", "dock_perception"]]
     quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.STDOUT}
     procs = [subprocess.Popen([AMRDOCK, *args], **quiet) for args in runs]  # type: ignore[call-overload]

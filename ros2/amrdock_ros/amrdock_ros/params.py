@@ -26,6 +26,7 @@ NODE_SECTIONS: dict[str, tuple[str, ...]] = {
     "ekf_filter_node": ("ekf_filter_node",),
     "scan_merger": ("scan_merger",),
     "localizer": ("localizer",),  # + the localizer kind's section (see node_parameters)
+    "localization_monitor": ("localization_monitor",),
     "dock_perception": ("dock_perception",),
     "navigation": ("navigator", "controller_server", "planner_server", "global_costmap", "local_costmap"),
     "docking_server": ("docking_server",),

@@ -32,6 +32,7 @@ NODES = (
     "ekf_filter_node",
     "scan_merger",
     "localizer",
+    "localization_monitor",
     "dock_perception",
     "navigation",
     "docking_server",
