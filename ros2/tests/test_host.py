@@ -208,3 +208,22 @@ def test_node_parameters_use_the_core_names() -> None:
     assert flat["d"] == "[]" and flat["e"] == "null"
     assert flat["f"] == [1.0, 2.5] and all(isinstance(x, float) for x in flat["f"])
     assert not math.isnan(float(flat["a.b"]))
+
+
+def test_stack_set_overrides_are_validated_by_the_core_loader() -> None:
+    from amrdock_ros.stack_node import load_config
+
+    from amrdock.errors import ConfigError
+    from amrdock.stack.config import load_stack_config
+
+    base = load_stack_config("amr-v1")
+    cfg = load_config("amr-v1", ["navigator.transform_tolerance_s=1.0", "stack.merger_rate_hz=20"])
+    assert cfg.navigator.transform_tolerance_s == 1.0
+    assert cfg.stack.merger_rate_hz == 20.0
+    assert cfg.ekf_filter_node == base.ekf_filter_node  # the rest is amr-v1's
+    with pytest.raises(ConfigError, match=r"amr-v1\+set\.yaml: navigator.*transform_tolerance_s.*5"):
+        load_config("amr-v1", ["navigator.transform_tolerance_s=50"])  # rule: <= 5
+    with pytest.raises(ConfigError, match="no_such_key"):
+        load_config("amr-v1", ["navigator.no_such_key=1"])
+    with pytest.raises(ConfigError, match=r"NODE\.KEY=VALUE"):
+        load_config("amr-v1", ["navigator=1"])

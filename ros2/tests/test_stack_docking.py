@@ -64,7 +64,10 @@ def _se3(pose: Any) -> SE3:
 def robot(spawn_module: Any) -> Iterator[tuple[Any, Any]]:
     sim = spawn_module.cli("ros", "sim", "--scenario", SCENARIO, "--start-pose", "staging", "--rate", RATE)
     assert sim.wait_for_line("[amrdock sim] ready", 120), sim.output()
-    stack = spawn_module.cli("ros", "stack", "--scenario", SCENARIO)
+    # the localizer stamps map -> odom with its cloud's time (AMCL future-dates it by its
+    # transform tolerance): across processes on a loaded machine that TF can be 0.3 s old
+    tol = "navigator.transform_tolerance_s=1.0"
+    stack = spawn_module.cli("ros", "stack", "--scenario", SCENARIO, "--set", tol)
     assert stack.wait_for_line("[amrdock stack] ready", 120), stack.output() + sim.output()
     yield sim, stack
     assert stack.stop() == 0, stack.output()

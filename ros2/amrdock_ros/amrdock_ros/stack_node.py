@@ -22,30 +22,36 @@ EKF starts at the current time. The robot's initial pose is given as on any ROS 
 from __future__ import annotations
 
 import argparse
+import copy
 import os
 import signal
 import sys
+import tempfile
 import time
 from collections.abc import Sequence
 from dataclasses import replace
+from pathlib import Path
 from types import FrameType
+from typing import Any
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np
 import rclpy
+import yaml
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
+from amrdock.config import read_builtin_or_file
 from amrdock.config.scenario import load_scenario
 from amrdock.description.robot import load_robot
-from amrdock.errors import AmrdockError
+from amrdock.errors import AmrdockError, ConfigError
 from amrdock.maps.io import load_map
 from amrdock.perception.docks import dock_database_from_scenario, load_dock_database
 from amrdock.sim.mapping import world_map
 from amrdock.sim.world import build_world
 from amrdock.stack.build import Stack, build_stack
-from amrdock.stack.config import load_stack_config
+from amrdock.stack.config import StackConfig, load_stack_config
 from amrdock.stack.nodes.docking import DockingNode
 from amrdock.stack.nodes.navigation import NavigateToPoseGoal
 from amrdock_ros.actions import DockingActions, NavHandle, NavigateToPoseClient, NavigationActions
@@ -58,6 +64,13 @@ __all__ = ["StackProcess", "main"]
 def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="amrdock_ros stack", description=__doc__.split("\n\n")[0])
     ap.add_argument("--params", default="amr-v1", help="ROS 2 parameter file of the stack (or a built-in id)")
+    ap.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NODE.KEY=VALUE",
+        help="override one parameter of --params (YAML value), e.g. navigator.transform_tolerance_s=1.0",
+    )
     ap.add_argument("--scenario", default=None, help="scenario id or YAML: its map, docks and robot")
     ap.add_argument("--map", default=None, help="map_server YAML (overrides the scenario's map)")
     ap.add_argument("--docks", default=None, help="dock database YAML (overrides the scenario's docks)")
@@ -89,7 +102,7 @@ class StackProcess:
             assert scenario is not None
             grid = world_map(build_world(scenario, robot), scenario.world.size)
         docks = load_dock_database(a.docks) if a.docks is not None else dock_database_from_scenario(scenario)  # type: ignore[arg-type]
-        config = load_stack_config(a.params)
+        config = load_config(a.params, a.set)
         self.stack: Stack = build_stack(
             config, robot=robot, grid=grid, rng=np.random.default_rng(a.seed), docks=docks, start_s=start_s
         )
@@ -133,6 +146,30 @@ class StackProcess:
             elif name == "navigation":
                 self.nav_actions = NavigationActions(hosted.ros, self.stack.navigation, hosted.now_ns)
                 hosted.after_tick.append(self.nav_actions.poll)
+
+
+def load_config(params: str, overrides: Sequence[str]) -> StackConfig:
+    """The stack configuration of ``params`` (file or built-in id) with ``NODE.KEY=VALUE``
+    overrides (nested keys joined by ``.``, values parsed as YAML), validated by the core's
+    loader like any parameter file (``ros2 run ... --ros-args -p`` is the ROS 2 equivalent)."""
+    if not overrides:
+        return load_stack_config(params)
+    data, source = read_builtin_or_file(params, "params", "parameter")
+    raw: dict[str, Any] = copy.deepcopy(data) if isinstance(data, dict) else {}
+    for item in overrides:
+        name, sep, value = item.partition("=")
+        node, *keys = name.split(".")
+        if not sep or not node or not keys:
+            raise ConfigError("--set", item, "expected NODE.KEY=VALUE")
+        section = raw.setdefault(node, {}).setdefault("ros__parameters", {})
+        for k in keys[:-1]:
+            section = section.setdefault(k, {})
+        section[keys[-1]] = yaml.safe_load(value)
+    stem = Path(source).stem if Path(source).is_file() else params
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / f"{stem}+set.yaml"  # errors name "<stem>+set.yaml: node.key: rule"
+        path.write_text(yaml.safe_dump(raw))
+        return load_stack_config(path)
 
 
 def _wait_for_clock(host: RclpyHost, timeout_s: float, stop: dict[str, bool]) -> float | None:
