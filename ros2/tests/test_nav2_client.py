@@ -16,10 +16,13 @@ pytest.importorskip("rclpy", reason="ROS 2 venv absent: run `make ros`")
 
 from amrdock_ros.actions import NavigateToPoseClient
 from geometry_msgs.msg import PoseStamped
+from rclpy.qos import DurabilityPolicy, QoSProfile
 
 from amrdock.geometry.se2 import SE2
 from amrdock.stack.action import GoalStatus
 from amrdock.stack.nodes.navigation import NavErrorCode, NavigateToPoseGoal
+
+ECHO_QOS = QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL)  # as the server's echo
 
 
 @pytest.fixture
@@ -33,8 +36,7 @@ def nav2(spawn: Any, ros: Any) -> NavigateToPoseClient:
 
 def test_goal_succeeds_with_the_pose_in_map(nav2: NavigateToPoseClient, ros: Any) -> None:
     echoed: list[Any] = []
-    ros.node.create_subscription(PoseStamped, "/nav2_server/goals", echoed.append, 10)
-    ros.spin_for(0.5)  # discovery of the echo topic
+    ros.node.create_subscription(PoseStamped, "/nav2_server/goals", echoed.append, ECHO_QOS)
     handle = nav2(NavigateToPoseGoal(SE2(20.0, 2.2, -1.5)), 0)
     assert handle.status is GoalStatus.ACCEPTED and handle.goal_id == 1
     assert ros.spin_until(lambda: handle.done, 20), handle.status
@@ -120,7 +122,7 @@ def test_docking_server_approaches_through_nav2(spawn: Any, ros: Any) -> None:
     assert stack.wait_for_line("[amrdock stack] ready", 120), stack.output()
     assert "navigation action navigate_to_pose" in stack.output()
     echoed: list[Any] = []
-    ros.node.create_subscription(PoseStamped, "/nav2_server/goals", echoed.append, 10)
+    ros.node.create_subscription(PoseStamped, "/nav2_server/goals", echoed.append, ECHO_QOS)
     _tf_publisher(ros, SE2(staging.x + 1.0, staging.y, staging.yaw))  # 1 m from the staging pose
     client = ActionClient(ros.node, DockRobot, "dock_robot")
     assert ros.spin_until(client.server_is_ready, 30)

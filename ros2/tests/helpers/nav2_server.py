@@ -3,8 +3,8 @@
 Serves ``nav2_msgs/action/NavigateToPose`` on ``navigate_to_pose``. By the goal's x (m):
 ``x >= 0`` -> two feedback messages, then succeeded; ``-100 < x < 0`` -> aborted with error
 code 208 (NO_VALID_PATH) and a message; ``x <= -100`` -> feedback every 0.1 s until canceled.
-Every goal it receives is echoed on ``/nav2_server/goals`` (geometry_msgs/PoseStamped), so a test
-sees the pose the client sent. Ends on SIGINT or after --timeout.
+Every goal it receives is echoed on ``/nav2_server/goals`` (geometry_msgs/PoseStamped, transient
+local: the last 10), so a test sees the pose the client sent. Ends on SIGINT or after --timeout.
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ from nav2_msgs.action import NavigateToPose
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
@@ -41,7 +42,8 @@ def main() -> int:
     signal.signal(signal.SIGINT, lambda *_: stop.update(flag=True))
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = Node("test_nav2_server")
-    echo = node.create_publisher(PoseStamped, "/nav2_server/goals", 10)
+    latched = QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    echo = node.create_publisher(PoseStamped, "/nav2_server/goals", latched)  # late joiners get them
 
     async def execute(goal_handle: Any) -> Any:
         pose = goal_handle.request.pose
