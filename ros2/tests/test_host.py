@@ -139,7 +139,9 @@ def test_ports_timers_local_delivery_tf_and_parameters(host: RclpyHost, ros: Any
     first = echo.ticks[0]
     assert first >= 1.05e9 - 1, f"phase: first tick at {first * 1e-9:.3f} s"
     gaps = [b - a for a, b in zip(echo.ticks, echo.ticks[1:], strict=False)]
-    assert gaps and all(g >= 99_000_000 for g in gaps), gaps  # never faster than the period
+    # rclpy timers keep their phase: a tick served late (clock steps of 10 ms) shortens the next gap
+    assert gaps and all(50_000_000 <= g <= 150_000_000 for g in gaps), gaps
+    assert sum(gaps) / len(gaps) == pytest.approx(100_000_000, rel=0.15)
     assert 5 <= len(echo.ticks) <= 10, echo.ticks
     assert len(reader.got) == len(echo.ticks), "SpeedLimit delivered in-process on every tick"
     assert reader.got[-1].speed_limit == pytest.approx(0.5) and reader.got[-1].percentage is False

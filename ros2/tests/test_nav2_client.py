@@ -70,11 +70,18 @@ def test_cancel_from_the_docking_server_reaches_nav2(nav2: NavigateToPoseClient,
     assert handle.status is GoalStatus.CANCELED
 
 
-def test_no_server_aborts_at_once(ros: Any) -> None:
-    client = NavigateToPoseClient(ros.node, "no_such_navigate_to_pose")
+def test_no_server_aborts_after_the_server_timeout(ros: Any) -> None:
+    client = NavigateToPoseClient(ros.node, "no_such_navigate_to_pose", server_timeout_s=0.5)
     handle = client(NavigateToPoseGoal(SE2(1.0, 0.0, 0.0)), 0)
+    assert handle.status is GoalStatus.ACCEPTED  # held while discovery may be under way
+
+    def polled() -> bool:
+        client.poll()
+        return handle.done
+
+    assert ros.spin_until(polled, 10)
     assert handle.status is GoalStatus.ABORTED
-    assert handle.result is not None and "no action server" in handle.result.error_msg
+    assert handle.result is not None and "no action server within 0.5 s" in handle.result.error_msg
 
 
 def _tf_publisher(ros: Any, pose: SE2) -> None:

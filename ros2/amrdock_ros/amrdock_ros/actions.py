@@ -22,6 +22,7 @@ and fills in its status and result from the ROS action's responses; the core's `
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Generic, TypeVar
@@ -306,9 +307,14 @@ class NavigateToPoseClient:
     """The docking server's approach through a ``navigate_to_pose`` action server (Nav2's, or
     amrdock's :class:`NavigationActions` in another process). Goal poses are sent in ``map``."""
 
-    def __init__(self, ros: RosNode, action_name: str = "navigate_to_pose") -> None:
+    def __init__(
+        self, ros: RosNode, action_name: str = "navigate_to_pose", *, server_timeout_s: float = 10.0
+    ) -> None:
         self.ros = ros
+        self.action_name = action_name
         self.client = ActionClient(ros, ros_class(NAV_ACTION), action_name)
+        self.server_timeout_s = server_timeout_s  # wall time to wait for discovery of the server
+        self._waiting: list[tuple[NavHandle, float]] = []  # goals held until the server is discovered
         self._next_id = 1
         self._ros_goals: dict[int, Any] = {}  # core goal id -> ROS ClientGoalHandle
         self._cancel_sent: set[int] = set()
@@ -319,15 +325,18 @@ class NavigateToPoseClient:
         handle: NavHandle = GoalHandle(self._next_id, goal, now_ns)
         self._next_id += 1
         self.handles.append(handle)
-        if not self.client.server_is_ready():
-            self._end(handle, GoalStatus.ABORTED, NavErrorCode.UNKNOWN, "navigate_to_pose: no action server")
-            return handle
+        if self.client.server_is_ready():
+            self._send(handle)
+        else:  # discovery may still be under way: poll() sends it, or aborts after the timeout
+            self._waiting.append((handle, time.monotonic() + self.server_timeout_s))
+        return handle
+
+    def _send(self, handle: NavHandle) -> None:
         nav_t: Any = ros_class(NAV_ACTION)
         req = nav_t.Goal()
-        req.pose = pose_stamped_from_se2(goal.pose, "map", now_ns)
+        req.pose = pose_stamped_from_se2(handle.goal.pose, "map", self._now())
         self.sent += 1
         self.client.send_goal_async(req).add_done_callback(lambda f: self._on_accepted(handle, f))
-        return handle
 
     def _now(self) -> int:
         return int(self.ros.get_clock().now().nanoseconds)
@@ -358,7 +367,20 @@ class NavigateToPoseClient:
         self._end(handle, status, int(resp.result.error_code), str(resp.result.error_msg))
 
     def poll(self, _now_ns: int = 0) -> None:
-        """Send a ROS cancel request for every goal the docking server canceled."""
+        """Send the goals held for discovery (or abort them after ``server_timeout_s``), and a
+        ROS cancel request for every goal the docking server canceled."""
+        waiting, self._waiting = self._waiting, []
+        ready = self.client.server_is_ready() if waiting else False
+        for h, deadline in waiting:
+            if h.status is GoalStatus.CANCELING:
+                self._end(h, GoalStatus.CANCELED, NavErrorCode.NONE, "canceled before it was sent")
+            elif ready:
+                self._send(h)
+            elif time.monotonic() > deadline:
+                text = f"{self.action_name}: no action server within {self.server_timeout_s:g} s"
+                self._end(h, GoalStatus.ABORTED, NavErrorCode.UNKNOWN, text)
+            else:
+                self._waiting.append((h, deadline))
         for h in self.handles:
             if h.status is GoalStatus.CANCELING and h.goal_id not in self._cancel_sent:
                 gh = self._ros_goals.get(h.goal_id)
