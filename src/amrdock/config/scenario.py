@@ -23,6 +23,7 @@ from amrdock.geometry.se3 import SE3
 
 __all__ = [
     "BUILTIN_SCENARIOS",
+    "BaseNoise",
     "Box",
     "CameraNoise",
     "Dock",
@@ -289,11 +290,32 @@ class ImuNoise:
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
+class BaseNoise:
+    """The drive as real ones are (``amrdock.sim.plant``); all zeros is the ideal base.
+
+    ``latency_s``: command latency (s). Per wheel (rim speed, m/s, of the robot's mecanum
+    wheels): setpoints below ``wheel_deadband_mps`` do not turn the wheel, setpoints are
+    quantized to ``wheel_quantum_mps``, and each wheel's effective rolling radius is off
+    by a seeded gain error of std ``wheel_gain_std`` (fraction). A wheel on a dock's lip
+    edge (within ``lip_zone_m`` of it) loses a seeded fraction of its traction, drawn
+    uniformly up to ``lip_slip_max`` on each crossing.
+    """
+
+    latency_s: float = field(default=0.03, metadata=rule(ge=0.0, le=0.5))
+    wheel_deadband_mps: float = field(default=0.003, metadata=rule(ge=0.0, le=0.05))
+    wheel_quantum_mps: float = field(default=0.0005, metadata=rule(ge=0.0, le=0.01))
+    wheel_gain_std: float = field(default=0.02, metadata=rule(ge=0.0, le=0.2))
+    lip_slip_max: float = field(default=0.3, metadata=rule(ge=0.0, lt=1.0))
+    lip_zone_m: float = field(default=0.06, metadata=rule(gt=0.0, le=1.0))
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
 class Noise:
     lidar: LidarNoise = field(default_factory=LidarNoise)
     camera: CameraNoise = field(default_factory=CameraNoise)
     odom: OdomNoise = field(default_factory=OdomNoise)
     imu: ImuNoise = field(default_factory=ImuNoise)
+    base: BaseNoise = field(default_factory=BaseNoise)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

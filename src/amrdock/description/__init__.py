@@ -9,9 +9,11 @@ from __future__ import annotations
 
 from amrdock.description.robot import (
     CameraSpec,
+    ChargingPads,
     ImuSpec,
     LidarSpec,
     Limits,
+    MecanumWheels,
     RobotDescription,
     load_robot,
 )
@@ -19,9 +21,11 @@ from amrdock.description.urdf import to_urdf
 
 __all__ = [
     "CameraSpec",
+    "ChargingPads",
     "ImuSpec",
     "LidarSpec",
     "Limits",
+    "MecanumWheels",
     "RobotDescription",
     "load_robot",
     "to_urdf",

@@ -11,7 +11,16 @@ import numpy as np
 from amrdock.config._validate import builtin_ids, from_mapping, read_builtin_or_file, rule
 from amrdock.geometry.se3 import SE3, rpy_to_matrix
 
-__all__ = ["CameraSpec", "ImuSpec", "LidarSpec", "Limits", "RobotDescription", "load_robot"]
+__all__ = [
+    "CameraSpec",
+    "ChargingPads",
+    "ImuSpec",
+    "LidarSpec",
+    "Limits",
+    "MecanumWheels",
+    "RobotDescription",
+    "load_robot",
+]
 
 # REP 103 optical frame: z forward, x right, y down, relative to a body frame x forward, z up.
 OPTICAL_IN_CAMERA_LINK = SE3(rpy_to_matrix(-math.pi / 2, 0.0, -math.pi / 2), np.zeros(3))
@@ -108,6 +117,42 @@ class Limits:
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
+class MecanumWheels:
+    """Four mecanum wheels (rollers at 45 deg, "X" seen from above) at ``(+-x_m, +-y_m)``
+    in ``base_footprint``; ``radius_m`` is the nominal rolling radius.
+
+    Wheel order: front-left, front-right, rear-left, rear-right. A wheel's speed is its
+    rim (surface) speed in m/s, ``radius_m`` times its angular speed.
+    """
+
+    x_m: float = field(default=0.35, metadata=rule(gt=0.0))
+    y_m: float = field(default=0.30, metadata=rule(gt=0.0))
+    radius_m: float = field(default=0.1, metadata=rule(gt=0.0, le=1.0))
+
+    def positions(self) -> np.ndarray:
+        """Wheel contact points ``(4, 2)`` (m) in ``base_footprint``, fl, fr, rl, rr."""
+        x, y = self.x_m, self.y_m
+        return np.array([[x, y], [x, -y], [-x, y], [-x, -y]])
+
+    def jacobian(self) -> np.ndarray:
+        """``(4, 3)``: wheel rim speeds (m/s) of a body twist ``(vx, vy, wz)`` (m/s, m/s, rad/s)."""
+        k = self.x_m + self.y_m
+        return np.array([[1.0, -1.0, -k], [1.0, 1.0, k], [1.0, 1.0, -k], [1.0, -1.0, k]])
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ChargingPads:
+    """The robot's charging contact plates on its front face (``x = length_m / 2``), at
+    ``y = +-y_m`` and height ``z_m`` (m, ``base_footprint``); ``width_m`` x ``height_m`` each.
+    A dock's spring-loaded contacts land on them (``amrdock.sim.world``)."""
+
+    y_m: float = field(default=0.30, metadata=rule(gt=0.0))
+    z_m: float = field(default=0.11, metadata=rule(gt=0.0))
+    width_m: float = field(default=0.02, metadata=rule(gt=0.0))
+    height_m: float = field(default=0.04, metadata=rule(gt=0.0))
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
 class RobotDescription:
     """An omnidirectional AMR: box body, lidars, camera, IMU and limits.
 
@@ -124,6 +169,8 @@ class RobotDescription:
     camera: CameraSpec = field(default_factory=CameraSpec)
     imu: ImuSpec = field(default_factory=ImuSpec)
     limits: Limits = field(default_factory=Limits)
+    wheels: MecanumWheels = field(default_factory=MecanumWheels)
+    charging_pads: ChargingPads = field(default_factory=ChargingPads)
     odom_rate_hz: float = field(default=50.0, metadata=rule(gt=0.0, le=500.0))
 
     def __post_init__(self) -> None:
@@ -132,6 +179,12 @@ class RobotDescription:
             raise ValueError("lidars: lidar names must be unique")
         if not self.lidars:
             raise ValueError("lidars: at least one lidar is required")
+        if self.wheels.x_m > self.length_m / 2 or self.wheels.y_m > self.width_m / 2:
+            raise ValueError("wheels: the wheels must be within the footprint")
+        if self.charging_pads.y_m + self.charging_pads.width_m / 2 > self.width_m / 2:
+            raise ValueError("charging_pads: y_m: the plates must be within the robot's width")
+        if not (self.ground_clearance_m < self.charging_pads.z_m < self.height_m):
+            raise ValueError("charging_pads: z_m: must be between the ground clearance and the height")
 
     def footprint(self) -> np.ndarray:
         """Footprint polygon ``(4, 2)`` in ``base_footprint``, counter-clockwise."""

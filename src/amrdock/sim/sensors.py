@@ -12,6 +12,7 @@ import itertools
 import math
 import time
 
+import mujoco
 import numpy as np
 from numpy.typing import NDArray
 from scipy.ndimage import gaussian_filter
@@ -359,10 +360,12 @@ class ImuSensor:
 
 
 class WheelOdometry:
-    """``/wheel/odom``: dead-reckoned pose in ``odom`` from noisy wheel increments.
+    """``/wheel/odom``: dead-reckoned pose in ``odom`` from the wheel encoders.
 
-    Each period the true body increment ``(dx, dy, dyaw)`` gets zero-mean noise
-    of the nav2 omni motion model: ``std_rot = a1|dyaw| + a2|d|``,
+    Each period the wheels' rotations (:meth:`Simulator.wheel_encoders`: what the wheels
+    turned, so the gain errors and the slip of ``noise.base`` are in it, not hidden)
+    become a body increment ``(dx, dy, dyaw)`` through the nominal mecanum geometry; it
+    gets zero-mean noise of the nav2 omni motion model: ``std_rot = a1|dyaw| + a2|d|``,
     ``std_trans = a3|d| + a4|dyaw|``, ``std_strafe = a4|dyaw| + a5|d|``.
     """
 
@@ -371,14 +374,15 @@ class WheelOdometry:
         self.sim, self.bus, self.noise, self.rng = sim, bus, noise, rng
         self.period_ns = round(1e9 / sim.robot.odom_rate_hz)
         bus.advertise("/wheel/odom", Odometry)
-        self._last_true = sim.true_pose()
+        self._last_enc = sim.wheel_encoders()
         self.pose = SE2()  # odom frame starts at the robot's start pose
         self._var = np.zeros(3)
 
     def tick(self, now_ns: int) -> None:
-        true = self.sim.true_pose()
-        inc = self._last_true.inverse() * true
-        self._last_true = true
+        enc = self.sim.wheel_encoders()
+        dx, dy, dth = (float(v) for v in self.sim.drive.odometry_twist(enc - self._last_enc))
+        self._last_enc = enc
+        inc = se2_exp(dx, dy, dth, 1.0)
         nz = self.noise
         d = math.hypot(inc.x, inc.y)
         dr = abs(inc.yaw)
@@ -516,13 +520,17 @@ class Mannequins:
 
 
 class Battery:
-    """``/battery_state``: a 24 V pack that charges while the robot sits on a dock's contacts.
+    """``/battery_state``: a 24 V pack that charges while the robot's plates touch a dock's contacts.
 
-    The dock's charging contacts are modelled as spring-loaded pads: they close when
-    ``base_footprint`` is within ``contact_xy_m`` along the dock axis and ``lateral_m``
-    across it of a dock's contact pose, and within ``yaw_deg`` of its heading, for
-    ``close_s`` (the pads' travel and the charger's handshake). Then the charger delivers
-    ``charge_current_a``; otherwise the robot draws ``idle_current_a``.
+    The contacts are MuJoCo geoms (:mod:`amrdock.sim.world`): per dock two spring-loaded
+    plungers and, on the robot's front face, two plates. A pair is closed when MuJoCo's
+    signed distance between plate and plunger (``mj_geomDistance``) is at most 0: the plate
+    is within the plunger's stroke (past it, the charger's over-travel switch opens). When
+    both pairs of a dock have been closed for
+    ``close_s`` (the charger's handshake), it delivers ``charge_current_a``; otherwise the
+    robot draws ``idle_current_a``. The geometry makes the closing tolerances: +-10 mm along
+    the dock axis, +-15 mm across it (plunger on plate) and about 1.7 deg of yaw (a turn
+    moves the plates across), less when the errors combine.
     """
 
     def __init__(
@@ -531,9 +539,6 @@ class Battery:
         bus: Bus,
         *,
         rate_hz: float = 10.0,
-        contact_xy_m: float = 0.01,
-        lateral_m: float = 0.015,
-        yaw_deg: float = 1.0,
         close_s: float = 0.3,
         charge_current_a: float = 8.0,
         idle_current_a: float = -2.0,
@@ -543,23 +548,25 @@ class Battery:
         self.name = "battery"
         self.sim, self.bus = sim, bus
         self.period_ns = round(1e9 / rate_hz)
-        self.contact_xy_m, self.lateral_m, self.yaw_rad = contact_xy_m, lateral_m, math.radians(yaw_deg)
         self.close_s, self.charge_a, self.idle_a = close_s, charge_current_a, idle_current_a
         self.capacity_ah = capacity_ah
         self.charge_ah = start_percentage * capacity_ah
-        self._contacts = [sim.scenario.contact_in_map(d.id) for d in sim.scenario.docks]
+        self._pairs = sim.world.charge_pads
         self._on_since_ns: int | None = None
         self._last_ns: int | None = None
         bus.advertise("/battery_state", BatteryState)
 
+    def pad_distances(self) -> list[list[float]]:
+        """Signed distance (m) of each robot plate to its plunger, per dock (ground truth, MuJoCo;
+        at most 0: they overlap)."""
+        m, d = self.sim.model, self.sim.data
+        return [[float(mujoco.mj_geomDistance(m, d, a, b, 0.1, None)) for a, b in pairs] for pairs in self._pairs]
+
     def on_contacts(self) -> bool:
-        """Whether the robot's pads touch a dock's contacts now (ground truth)."""
-        pose = self.sim.true_pose()
-        for c in self._contacts:
-            e = c.inverse() * pose
-            if abs(e.x) <= self.contact_xy_m and abs(e.y) <= self.lateral_m and abs(e.yaw) <= self.yaw_rad:
-                return True
-        return False
+        """Whether every contact pair of some dock is closed now (ground truth)."""
+        return any(
+            all(dist <= 0.0 for dist in dock) for dock in self.pad_distances() if dock
+        )
 
     def tick(self, now_ns: int) -> None:
         touching = self.on_contacts()

@@ -57,10 +57,11 @@ def make_session(
     robot = robot or load_robot(scenario.robot)
     options = options or SimOptions()
     seed = scenario.seed if seed is None else seed
-    sim = Simulator(scenario, robot, options, world=world)
+    streams = np.random.SeedSequence(seed).spawn(8)
+    # the drive's gain errors and lip slips: stream 4
+    sim = Simulator(scenario, robot, options, world=world, base_rng=np.random.default_rng(streams[4]))
     bus = Bus()
     sched = Scheduler(bus, sim)
-    streams = np.random.SeedSequence(seed).spawn(8)
     rngs = [np.random.default_rng(s) for s in streams]
     noise = scenario.noise
     publish_static(sim, bus)

@@ -18,7 +18,7 @@ from amrdock.config.scenario import Scenario
 from amrdock.description.robot import RobotDescription
 from amrdock.geometry.se2 import SE2, wrap_angle
 from amrdock.geometry.se3 import SE3
-from amrdock.sim.plant import DriveModel
+from amrdock.sim.plant import DriveModel, LipEdge, se2_log
 from amrdock.sim.world import (
     GROUP_NOT_IN_LIDAR_PLANE,
     MJ_CAMERA_IN_OPTICAL,
@@ -54,6 +54,16 @@ class SimOptions:
     cmd_timeout_s: float = 0.5
 
 
+def _lip_edges(sc: Scenario) -> list[LipEdge]:
+    """The outer edges of the docks' lips (where wheels slip), from the dock types."""
+    out: list[LipEdge] = []
+    for dock in sc.docks:
+        dt = sc.dock_types[dock.type]
+        if dt.lip_length_m > 0.0 and dt.lip_height_m > 0.0:
+            out.append(LipEdge(dock.pose_se2, dt.lip_length_m, dt.width_m / 2.0, sc.noise.base.lip_zone_m))
+    return out
+
+
 class Simulator:
     """One MuJoCo scene with the robot in it, advanced in integer-nanosecond sim time."""
 
@@ -64,6 +74,7 @@ class Simulator:
         options: SimOptions | None = None,
         *,
         world: BuiltWorld | None = None,
+        base_rng: np.random.Generator | None = None,
     ) -> None:
         self.scenario = scenario
         self.robot = robot
@@ -73,7 +84,16 @@ class Simulator:
         self.data = mujoco.MjData(self.model)
         self.dt_ns: int = round(float(self.model.opt.timestep) * 1e9)
         self.step_count = 0
-        self.drive = DriveModel(robot.limits)
+        # the drive as the scenario's noise.base has it; its gains and slips from base_rng
+        # (default: a stream of the scenario's seed)
+        rng = base_rng if base_rng is not None else np.random.default_rng(
+            np.random.SeedSequence(scenario.seed, spawn_key=(10,))
+        )
+        self.drive = DriveModel(robot.limits, scenario.noise.base, robot.wheels, rng)
+        self._lips = _lip_edges(scenario)
+        self._wheel_xy = robot.wheels.positions()
+        self._encoders_m = np.zeros(4)  # wheel rotations since the start (m of rim, nominal radius)
+        self._drive_pose: SE2 | None = None
         self.collisions = 0
         self._contact_pairs: set[tuple[int, int]] = set()
         self._last_cmd_ns: int | None = None
@@ -107,9 +127,10 @@ class Simulator:
                     self._last_cmd_ns is not None
                     and self.now_ns - self._last_cmd_ns > self.options.cmd_timeout_s * 1e9
                 ):
-                    self.drive.command(np.zeros(3))
+                    self.drive.command(np.zeros(3), self.now_ns)
                     self._last_cmd_ns = None
-                v = self.drive.update(DRIVE_PERIOD_STEPS * dt_s)
+                self._integrate_encoders()
+                v = self.drive.update(DRIVE_PERIOD_STEPS * dt_s, self.now_ns, self._wheels_on_lip())
                 yaw = d.qpos[qa[2]]
                 c, s = math.cos(yaw), math.sin(yaw)
                 d.ctrl[0] = c * v[0] - s * v[1]
@@ -126,6 +147,29 @@ class Simulator:
             elif self._contact_pairs:
                 self._contact_pairs.clear()
 
+    def _integrate_encoders(self) -> None:
+        """Add the wheels' rotations since the last drive update (the true motion, as
+        :meth:`DriveModel.encoder_increment` turns it into rotations)."""
+        pose = self.true_pose()
+        if self._drive_pose is not None:
+            self._encoders_m += self.drive.encoder_increment(se2_log(self._drive_pose.inverse() * pose))
+        self._drive_pose = pose
+
+    def wheel_encoders(self) -> NDArray[np.float64]:
+        """The wheels' rotations since the start ``(4,)`` (m of rim at the nominal radius; fl, fr,
+        rl, rr), up to now: what the robot's encoders count."""
+        self._integrate_encoders()
+        return self._encoders_m.copy()
+
+    def _wheels_on_lip(self) -> NDArray[np.bool_] | None:
+        if not self._lips:
+            return None
+        pts = self.true_pose().apply(self._wheel_xy)
+        on = np.zeros(4, dtype=bool)
+        for lip in self._lips:
+            on |= lip.contains(pts)
+        return on
+
     def _count_contacts(self) -> None:
         geoms = self.data.contact.geom[: self.data.ncon]
         mine = np.isin(geoms, self._robot_geoms)
@@ -137,7 +181,7 @@ class Simulator:
     # --------------------------------------------------------------- control
     def set_cmd_vel(self, vx_mps: float, vy_mps: float, wz_rps: float) -> None:
         """Command a body twist; it times out after ``cmd_timeout_s`` without a new one."""
-        self.drive.command(np.array([vx_mps, vy_mps, wz_rps]))
+        self.drive.command(np.array([vx_mps, vy_mps, wz_rps]), self.now_ns)
         self._last_cmd_ns = self.now_ns
 
     def set_pose(self, pose: SE2) -> None:
@@ -148,6 +192,7 @@ class Simulator:
         self.data.qpos[qa[2]] = pose.yaw
         self.data.qvel[:] = 0.0
         self.drive.reset()
+        self._drive_pose = None  # a teleport turns no wheel
         mujoco.mj_forward(self.model, self.data)
 
     # ---------------------------------------------------------- ground truth

@@ -17,10 +17,19 @@ from numpy.typing import NDArray
 from amrdock.config.scenario import Box, ObstacleKind, Scenario
 from amrdock.description.robot import OPTICAL_IN_CAMERA_LINK, RobotDescription
 from amrdock.errors import SimError
+from amrdock.geometry.se2 import SE2
 from amrdock.geometry.se3 import SE3, quat_from_matrix
 from amrdock.perception.markers import marker_texture
 
-__all__ = ["BuiltWorld", "build_spec", "build_world", "compile_world", "mj_quat"]
+__all__ = [
+    "CHARGE_PRELOAD_M",
+    "CHARGE_STROKE_M",
+    "BuiltWorld",
+    "build_spec",
+    "build_world",
+    "compile_world",
+    "mj_quat",
+]
 
 GROUP_STATIC = 0
 GROUP_ROBOT = 1
@@ -47,6 +56,17 @@ def _yaw_quat(yaw_rad: float) -> list[float]:
     return [math.cos(yaw_rad / 2.0), 0.0, 0.0, math.sin(yaw_rad / 2.0)]
 
 
+# The dock's charging contacts are spring-loaded plungers facing the robot's plates: at the
+# nominal contact pose a plate is pressed CHARGE_PRELOAD_M into its plunger's stroke, and a
+# contact is closed while the plate is within the stroke (a plunger box of depth
+# CHARGE_STROKE_M): from CHARGE_PRELOAD_M short of the contact pose to CHARGE_PRELOAD_M past
+# it (deeper, the charger's over-travel switch opens). Plates and plungers are MuJoCo geoms
+# that exert no force (contype 0); closure is their geom distance (amrdock.sim.sensors.Battery).
+CHARGE_PRELOAD_M = 0.010
+ROBOT_PLATE_THICKNESS_M = 0.004
+CHARGE_STROKE_M = 2 * CHARGE_PRELOAD_M - ROBOT_PLATE_THICKNESS_M
+CHARGE_PLUNGER_SIZE_M = (CHARGE_STROKE_M, 0.010, 0.012)  # depth (along the dock axis), width, height
+
 # MuJoCo cameras look along -z with +y up; the ROS optical frame looks along +z with +y down.
 MJ_CAMERA_IN_OPTICAL = np.diag([1.0, -1.0, -1.0])
 
@@ -64,6 +84,8 @@ class BuiltWorld:
     camera: int
     mannequin_mocap: tuple[int, ...]
     dock_bodies: tuple[int, ...]
+    # per dock, the (robot plate, dock plunger) geom pairs of its charging contacts
+    charge_pads: tuple[tuple[tuple[int, int], ...], ...] = ()
 
 
 def _add_box(parent: mujoco.MjsBody, box: Box, lidar_band: tuple[float, float]) -> None:
@@ -182,6 +204,19 @@ def _add_robot(spec: mujoco.MjSpec, robot: RobotDescription, camera_mount_error:
             mass=0.0,
             group=GROUP_SENSOR_VIS,
         )
+    pads = robot.charging_pads
+    for side, y in (("left", pads.y_m), ("right", -pads.y_m)):
+        base.add_geom(
+            name=f"charge_plate_{side}",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[ROBOT_PLATE_THICKNESS_M / 2, pads.width_m / 2, pads.height_m / 2],
+            pos=[robot.length_m / 2 + ROBOT_PLATE_THICKNESS_M / 2, y, pads.z_m],
+            rgba=[0.8, 0.6, 0.2, 1.0],
+            contype=0,
+            conaffinity=0,
+            mass=0.0,
+            group=GROUP_ROBOT,
+        )
     cam = robot.camera
     optical = cam.optical_in_base
     if camera_mount_error is not None:  # rendered from the true mount; the stack keeps the nominal one
@@ -202,7 +237,45 @@ def _add_robot(spec: mujoco.MjSpec, robot: RobotDescription, camera_mount_error:
         act.forcerange = [-lim, lim]
 
 
-def _add_dock(spec: mujoco.MjSpec, sc: Scenario, index: int) -> None:
+def _add_charger(body: mujoco.MjsBody, sc: Scenario, index: int, robot: RobotDescription) -> None:
+    """The dock's charging contacts: two plungers (``dock_<id>_charge_{left,right}``) facing the
+    robot's plates at the contact pose, preloaded by ``CHARGE_PRELOAD_M``, on a low housing."""
+    dock = sc.docks[index]
+    contact = sc.dock_types[dock.type].contact  # base_footprint at the contact pose, dock frame
+    pads = robot.charging_pads
+    depth, width, height = CHARGE_PLUNGER_SIZE_M
+    face_x = robot.length_m / 2 + ROBOT_PLATE_THICKNESS_M  # the plates' face, base_footprint x
+    for side, y in (("left", pads.y_m), ("right", -pads.y_m)):
+        centre = contact * SE2(face_x - CHARGE_PRELOAD_M + depth / 2, y, 0.0)
+        body.add_geom(
+            name=f"dock_{dock.id}_charge_{side}",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[depth / 2, width / 2, height / 2],
+            pos=[centre.x, centre.y, pads.z_m],
+            quat=_yaw_quat(centre.yaw),
+            rgba=[0.8, 0.6, 0.2, 1.0],
+            contype=0,
+            conaffinity=0,
+            group=GROUP_NOT_IN_LIDAR_PLANE,
+        )
+    # the housing the plungers slide in: from the backboard to behind the plungers
+    back = contact * SE2(face_x - CHARGE_PRELOAD_M + depth, 0.0, 0.0)
+    length = abs(back.x)
+    if length > 0.0:
+        body.add_geom(
+            name=f"dock_{dock.id}_charger",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[length / 2, pads.y_m + 0.03, 0.03],
+            pos=[back.x / 2, back.y, pads.z_m],
+            quat=_yaw_quat(contact.yaw),
+            rgba=[0.35, 0.35, 0.38, 1.0],
+            contype=0,
+            conaffinity=0,
+            group=GROUP_NOT_IN_LIDAR_PLANE,
+        )
+
+
+def _add_dock(spec: mujoco.MjSpec, sc: Scenario, index: int) -> mujoco.MjsBody:
     dock = sc.docks[index]
     dtype = sc.dock_types[dock.type]
     x, y, yaw_deg = dock.pose
@@ -272,6 +345,7 @@ def _add_dock(spec: mujoco.MjSpec, sc: Scenario, index: int) -> None:
             conaffinity=0,
             group=GROUP_NOT_IN_LIDAR_PLANE,
         )
+    return body
 
 
 def build_world(sc: Scenario, robot: RobotDescription, *, shadows: bool | None = None) -> BuiltWorld:
@@ -331,7 +405,7 @@ def build_spec(sc: Scenario, robot: RobotDescription, *, shadows: bool | None = 
         )
     _add_robot(spec, robot, sc.noise.camera.mount_error.true_in_nominal)
     for i in range(len(sc.docks)):
-        _add_dock(spec, sc, i)
+        _add_charger(_add_dock(spec, sc, i), sc, i, robot)
     return spec
 
 
@@ -355,6 +429,11 @@ def compile_world(spec: mujoco.MjSpec, sc: Scenario, robot: RobotDescription) ->
         for m in sc.world.mannequins
     )
     docks = tuple(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"dock_{d.id}") for d in sc.docks)
+    geom = lambda name: int(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name))  # noqa: E731
+    charge = tuple(
+        tuple((geom(f"charge_plate_{s}"), geom(f"dock_{d.id}_charge_{s}")) for s in ("left", "right"))
+        for d in sc.docks
+    )
     return BuiltWorld(
         model=model,
         robot_body=robot_body,
@@ -365,4 +444,5 @@ def compile_world(spec: mujoco.MjSpec, sc: Scenario, robot: RobotDescription) ->
         camera=camera,
         mannequin_mocap=mocap,
         dock_bodies=docks,
+        charge_pads=charge,
     )

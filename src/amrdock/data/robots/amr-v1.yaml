@@ -32,3 +32,7 @@ limits:
   acc_lim_theta: 0.8
   actuator_lag_s: 0.05
 odom_rate_hz: 50.0
+# four mecanum wheels at (+-x_m, +-y_m); the simulated drive maps twists to their rim speeds
+wheels: {x_m: 0.35, y_m: 0.30, radius_m: 0.1}
+# charging contact plates on the front face, where the dock's spring contacts land
+charging_pads: {y_m: 0.30, z_m: 0.11, width_m: 0.02, height_m: 0.04}

@@ -62,6 +62,7 @@ dock_types:
       - {id: 9, dictionary: DICT_5X5_250, size_m: 0.18, quiet_zone_m: 0.03, xyz: [0.102, -0.32, 0.35], rpy_deg: [90.0, 0.0, 135.0]}
     contact_in_dock: [0.90, 0.0, 180.0]
     staging_offset_m: 1.0
+    lip_length_m: 0.65  # the front wheels cross its edge 10 cm before the contact
 docks:
   - {id: dock_main, type: aruco_vee3_v1, pose: [20.0, 0.3, 90.0]}
 starts:
@@ -76,3 +77,7 @@ routes:
   building: [[28.0, 4.5], [28.0, 8.5], [32.0, 8.5], [32.0, 11.6], [36.0, 11.6], [38.3, 14.0], [38.0, 15.5], [35.2, 16.0], [35.0, 19.8], [31.5, 19.8], [28.5, 19.0], [28.5, 15.5]]
   # the demo: from the building out through its door to the dock's staging pose, facing the dock
   to_dock: [[28.0, 10.0], [28.0, 5.5], [20.0, 5.5], [20.0, 2.2]]
+noise:
+  # the drive as real ones are (issue 10): 30 ms latency, wheel deadband 3 mm/s and 0.5 mm/s
+  # steps, 2 % per-wheel gain error, up to 30 % traction lost on the dock lip's edge
+  base: {latency_s: 0.03, wheel_deadband_mps: 0.003, wheel_quantum_mps: 0.0005, wheel_gain_std: 0.02, lip_slip_max: 0.3, lip_zone_m: 0.06}
