@@ -97,13 +97,14 @@ class DriveModel:
         self.vmax = np.array([lim.max_vel_x, lim.max_vel_y, lim.max_vel_theta])
         self.amax = np.array([lim.acc_lim_x, lim.acc_lim_y, lim.acc_lim_theta])
         self.jac: F64 = self.wheels.jacobian()
-        self.jac_pinv: F64 = np.linalg.pinv(self.jac)
+        self.jac_pinv: F64 = np.asarray(np.linalg.pinv(self.jac), dtype=np.float64)
         self.latency_ns = round(nz.latency_s * 1e9)
         self.gains: F64 = np.ones(4)
         if nz.wheel_gain_std > 0.0:
             if self.rng is None:
                 raise ValueError("DriveModel: a gain error needs a seeded rng")
-            e = np.clip(self.rng.normal(0.0, nz.wheel_gain_std, 4), -3 * nz.wheel_gain_std, 3 * nz.wheel_gain_std)
+            cap = 3.0 * nz.wheel_gain_std
+            e = np.clip(self.rng.normal(0.0, nz.wheel_gain_std, 4), -cap, cap)
             self.gains = 1.0 + e
         self.reset()
 

@@ -560,13 +560,13 @@ class Battery:
         """Signed distance (m) of each robot plate to its plunger, per dock (ground truth, MuJoCo;
         at most 0: they overlap)."""
         m, d = self.sim.model, self.sim.data
-        return [[float(mujoco.mj_geomDistance(m, d, a, b, 0.1, None)) for a, b in pairs] for pairs in self._pairs]
+        return [
+            [float(mujoco.mj_geomDistance(m, d, a, b, 0.1, None)) for a, b in pairs] for pairs in self._pairs
+        ]
 
     def on_contacts(self) -> bool:
         """Whether every contact pair of some dock is closed now (ground truth)."""
-        return any(
-            all(dist <= 0.0 for dist in dock) for dock in self.pad_distances() if dock
-        )
+        return any(all(dist <= 0.0 for dist in dock) for dock in self.pad_distances() if dock)
 
     def tick(self, now_ns: int) -> None:
         touching = self.on_contacts()

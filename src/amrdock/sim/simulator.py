@@ -86,8 +86,10 @@ class Simulator:
         self.step_count = 0
         # the drive as the scenario's noise.base has it; its gains and slips from base_rng
         # (default: a stream of the scenario's seed)
-        rng = base_rng if base_rng is not None else np.random.default_rng(
-            np.random.SeedSequence(scenario.seed, spawn_key=(10,))
+        rng = (
+            base_rng
+            if base_rng is not None
+            else np.random.default_rng(np.random.SeedSequence(scenario.seed, spawn_key=(10,)))
         )
         self.drive = DriveModel(robot.limits, scenario.noise.base, robot.wheels, rng)
         self._lips = _lip_edges(scenario)

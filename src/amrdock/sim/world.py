@@ -409,6 +409,10 @@ def build_spec(sc: Scenario, robot: RobotDescription, *, shadows: bool | None = 
     return spec
 
 
+def _geom_id(model: mujoco.MjModel, name: str) -> int:
+    return int(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name))
+
+
 def compile_world(spec: mujoco.MjSpec, sc: Scenario, robot: RobotDescription) -> BuiltWorld:
     """Compile a spec from :func:`build_spec` and look up the indices the simulator needs."""
     try:
@@ -429,9 +433,11 @@ def compile_world(spec: mujoco.MjSpec, sc: Scenario, robot: RobotDescription) ->
         for m in sc.world.mannequins
     )
     docks = tuple(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"dock_{d.id}") for d in sc.docks)
-    geom = lambda name: int(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name))  # noqa: E731
     charge = tuple(
-        tuple((geom(f"charge_plate_{s}"), geom(f"dock_{d.id}_charge_{s}")) for s in ("left", "right"))
+        tuple(
+            (_geom_id(model, f"charge_plate_{s}"), _geom_id(model, f"dock_{d.id}_charge_{s}"))
+            for s in ("left", "right")
+        )
         for d in sc.docks
     )
     return BuiltWorld(
