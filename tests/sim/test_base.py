@@ -112,7 +112,8 @@ def test_per_wheel_gain_error_turns_and_drifts_the_base_but_not_the_odometry(
     room: Scenario, robot: RobotDescription
 ) -> None:
     sc = _with_base(room, ONLY["gain"])
-    sc = replace(sc, noise=replace(sc.noise, odom=OdomNoise(alpha1=0, alpha2=0, alpha3=0, alpha4=0, alpha5=0)))
+    exact = OdomNoise(alpha1=0, alpha2=0, alpha3=0, alpha4=0, alpha5=0)
+    sc = replace(sc, noise=replace(sc.noise, odom=exact))
     session = make_session(sc, seed=5, options=SimOptions(camera=False, start="center"))
     sim = session.sim
     gains = sim.drive.gains

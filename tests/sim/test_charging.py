@@ -24,7 +24,7 @@ def session(room: Scenario) -> SimSession:
 def _battery_at(session: SimSession, room: Scenario, offset: SE2, seconds: float = 1.0) -> BatteryState:
     """The robot parked at ``offset`` from the dock contact (contact frame); the last BatteryState."""
     got: list[BatteryState] = []
-    session.bus.subscribe("/battery_state", lambda m: got.append(m))  # type: ignore[arg-type]
+    session.bus.subscribe("/battery_state", got.append)  # type: ignore[arg-type]
     session.sim.set_pose(room.contact_in_map() * offset)
     session.scheduler.run_for(seconds)
     assert got
