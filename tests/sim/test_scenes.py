@@ -16,19 +16,21 @@ from amrdock.geometry import SE2
 from amrdock.messages import Image, LaserScan, Twist, Vector3
 from amrdock.runtime.recorder import bag_typestore, to_ros
 from amrdock.sim.driver import RouteDriver
+from amrdock.sim.plant import IDEAL_BASE
 from amrdock.sim.session import make_session
 from amrdock.sim.simulator import SimOptions
 from amrdock.sim.world import build_spec, compile_world
 
 
 def _quiet(sc: Scenario) -> Scenario:
-    """The scenario with every sensor noise switched off."""
+    """The scenario with every sensor noise switched off, on the ideal base."""
     n = sc.noise
     noise = dataclasses.replace(
         n,
         lidar=dataclasses.replace(n.lidar, range_std_m=0.0, dropout_prob=0.0),
         camera=dataclasses.replace(n.camera, pixel_std=0.0),
         odom=dataclasses.replace(n.odom, alpha1=0.0, alpha2=0.0, alpha3=0.0, alpha4=0.0, alpha5=0.0),
+        base=IDEAL_BASE,  # the encoders see the gain errors and slips (tests/sim/test_base.py)
     )
     return dataclasses.replace(sc, noise=noise)
 
@@ -214,7 +216,8 @@ def test_odometry_without_noise_follows_the_truth(room: Scenario) -> None:
     truth_in_odom = start.inverse() * session.sim.true_pose()
     est = session.odom.pose
     session.close()
-    assert abs(est.x - truth_in_odom.x) < 1e-6 and abs(est.y - truth_in_odom.y) < 1e-6
+    # from the wheel encoders at 50 Hz: a few um of discretization while the twist changes
+    assert abs(est.x - truth_in_odom.x) < 1e-5 and abs(est.y - truth_in_odom.y) < 1e-5
 
 
 def test_marker_stays_fully_in_view_from_3_m_to_docked(room: Scenario) -> None:
