@@ -404,8 +404,8 @@ class MotionFaults:
             sim.set_pose(
                 sim.true_pose() * SE2(e.param("dx_m"), e.param("dy_m"), math.radians(e.param("dyaw_deg")))
             )
-            # the wheels did not turn: the odometry integrates from the new pose on
-            self.session.odom._last_true = sim.true_pose()
+            # the wheels did not turn: set_pose keeps the teleport out of the wheel encoders, the
+            # odometry integrates from the new pose on
 
     def _slip(self, now_ns: int) -> tuple[SE2, tuple[float, float, float]]:
         """The odometry's offset (odom frame, left-multiplied) and extra body twist now."""
