@@ -366,12 +366,23 @@ class WheelOdometry:
     turned, so the gain errors and the slip of ``noise.base`` are in it, not hidden)
     become a body increment ``(dx, dy, dyaw)`` through the nominal mecanum geometry; it
     gets zero-mean noise of the nav2 omni motion model: ``std_rot = a1|dyaw| + a2|d|``,
-    ``std_trans = a3|d| + a4|dyaw|``, ``std_strafe = a4|dyaw| + a5|d|``.
+    ``std_trans = a3|d| + a4|dyaw|``, ``std_strafe = a4|dyaw| + a5|d|``. The reported
+    covariances add what the wheels' gain tolerance ``gain_std`` (fraction, per wheel, as
+    the drive's data sheet gives it) makes of the increment: ``gain_std^2 J+ diag(dw^2) J+^T``.
     """
 
-    def __init__(self, sim: Simulator, bus: Bus, noise: OdomNoise, rng: np.random.Generator) -> None:
+    def __init__(
+        self,
+        sim: Simulator,
+        bus: Bus,
+        noise: OdomNoise,
+        rng: np.random.Generator,
+        *,
+        gain_std: float = 0.0,
+    ) -> None:
         self.name = "wheel_odom"
         self.sim, self.bus, self.noise, self.rng = sim, bus, noise, rng
+        self.gain_std = gain_std
         self.period_ns = round(1e9 / sim.robot.odom_rate_hz)
         bus.advertise("/wheel/odom", Odometry)
         self._last_enc = sim.wheel_encoders()
@@ -380,8 +391,11 @@ class WheelOdometry:
 
     def tick(self, now_ns: int) -> None:
         enc = self.sim.wheel_encoders()
-        dx, dy, dth = (float(v) for v in self.sim.drive.odometry_twist(enc - self._last_enc))
+        dw = enc - self._last_enc
+        dx, dy, dth = (float(v) for v in self.sim.drive.odometry_twist(dw))
         self._last_enc = enc
+        jp = self.sim.drive.jac_pinv
+        g_var = np.diag((self.gain_std**2) * (jp * dw**2) @ jp.T)  # (3,): dx, dy, dyaw
         inc = se2_exp(dx, dy, dth, 1.0)
         nz = self.noise
         d = math.hypot(inc.x, inc.y)
@@ -399,14 +413,16 @@ class WheelOdometry:
         ey = e[0] * s_trans * uy + e[1] * s_strafe * ux
         noisy = SE2(inc.x + ex, inc.y + ey, wrap_angle(inc.yaw + e[2] * s_rot))
         self.pose = self.pose * noisy
-        self._var += np.array([s_trans**2 + s_strafe**2, s_trans**2 + s_strafe**2, s_rot**2])
+        var = np.array([s_trans**2 + s_strafe**2, s_trans**2 + s_strafe**2, s_rot**2]) + g_var
+        self._var += var
         dt = self.period_ns * 1e-9
         pc = np.zeros((6, 6))
         pc[0, 0], pc[1, 1], pc[5, 5] = self._var
         pc[2, 2] = pc[3, 3] = pc[4, 4] = 1e6
         tc = np.zeros((6, 6))
-        tc[0, 0] = tc[1, 1] = (s_trans**2 + s_strafe**2) / dt**2 + 1e-6
-        tc[5, 5] = s_rot**2 / dt**2 + 1e-6
+        tc[0, 0] = var[0] / dt**2 + 1e-6
+        tc[1, 1] = var[1] / dt**2 + 1e-6
+        tc[5, 5] = var[2] / dt**2 + 1e-6
         tc[2, 2] = tc[3, 3] = tc[4, 4] = 1e6
         msg = Odometry(
             header=Header(Time.from_ns(now_ns), "odom"),

@@ -67,7 +67,7 @@ def make_session(
     publish_static(sim, bus)
     CmdVelSink(sim, bus)
     gt = GroundTruth(sim, bus, robot.odom_rate_hz)
-    odom = WheelOdometry(sim, bus, noise.odom, rngs[0])
+    odom = WheelOdometry(sim, bus, noise.odom, rngs[0], gain_std=noise.base.wheel_gain_std)
     imu = ImuSensor(sim, bus, noise.imu, rngs[1])
     walkers = Mannequins(sim)
     lidars = [
