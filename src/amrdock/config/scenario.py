@@ -296,7 +296,8 @@ class BaseNoise:
     ``latency_s``: command latency (s). Per wheel (rim speed, m/s, of the robot's mecanum
     wheels): setpoints below ``wheel_deadband_mps`` do not turn the wheel, setpoints are
     quantized to ``wheel_quantum_mps``, and each wheel's effective rolling radius is off
-    by a seeded gain error of std ``wheel_gain_std`` (fraction). A wheel on a dock's lip
+    by a seeded gain error of std ``wheel_gain_std`` (fraction; 0.01: about 2 % at 2 sigma,
+    clipped at 3 sigma). A wheel on a dock's lip
     edge (within ``lip_zone_m`` of it) loses a seeded fraction of its traction, drawn
     uniformly up to ``lip_slip_max`` on each crossing.
     """
@@ -304,7 +305,7 @@ class BaseNoise:
     latency_s: float = field(default=0.03, metadata=rule(ge=0.0, le=0.5))
     wheel_deadband_mps: float = field(default=0.003, metadata=rule(ge=0.0, le=0.05))
     wheel_quantum_mps: float = field(default=0.0005, metadata=rule(ge=0.0, le=0.01))
-    wheel_gain_std: float = field(default=0.02, metadata=rule(ge=0.0, le=0.2))
+    wheel_gain_std: float = field(default=0.01, metadata=rule(ge=0.0, le=0.2))
     lip_slip_max: float = field(default=0.3, metadata=rule(ge=0.0, lt=1.0))
     lip_zone_m: float = field(default=0.06, metadata=rule(gt=0.0, le=1.0))
 

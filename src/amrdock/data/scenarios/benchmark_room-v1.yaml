@@ -46,5 +46,5 @@ noise:
   odom: {alpha1: 0.02, alpha2: 0.01, alpha3: 0.02, alpha4: 0.01, alpha5: 0.01}
   imu: {gyro_std_rps: 0.002, gyro_bias_std_rps: 0.002, gyro_bias_walk_rps: 1.0e-5, accel_std_mps2: 0.02}
   # the drive as real ones are (issue 10): 30 ms latency, wheel deadband 3 mm/s and 0.5 mm/s
-  # steps, 2 % per-wheel gain error, up to 30 % traction lost on the dock lip's edge
-  base: {latency_s: 0.03, wheel_deadband_mps: 0.003, wheel_quantum_mps: 0.0005, wheel_gain_std: 0.02, lip_slip_max: 0.3, lip_zone_m: 0.06}
+  # steps, per-wheel gain error of std 1 % (about 2 % at 2 sigma), up to 30 % traction lost on the dock lip's edge
+  base: {latency_s: 0.03, wheel_deadband_mps: 0.003, wheel_quantum_mps: 0.0005, wheel_gain_std: 0.01, lip_slip_max: 0.3, lip_zone_m: 0.06}
