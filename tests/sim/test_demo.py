@@ -17,10 +17,7 @@ def test_the_demo_navigates_in_the_room_and_records_it(tmp_path: Path, room: Sce
     assert res.collisions == 0
     assert res.final_pos_err_cm < 1.5 and res.final_yaw_err_deg < 0.5
     assert res.localization_err_cm["n"] > 10 and res.localization_err_cm["p95"] < 3.0
-    # the realistic base's 2 % wheel-gain errors turn and drift the base while the odometry does
-    # not see it: the follower's corrections near the goal cost about 2 s here (9.5 s on the
-    # ideal base, 12.2 s on this one, bound 7.2 s)
-    assert res.nav_time_s < 1.5 * res.bound_s + 3.0
+    assert res.nav_time_s < 1.5 * res.bound_s + 1.0
     assert res.overview_png.read_bytes().startswith(b"\x89PNG")
     with AnyReader([tmp_path / "bag"], default_typestore=bag_typestore()) as reader:
         topics = {c.topic for c in reader.connections}
