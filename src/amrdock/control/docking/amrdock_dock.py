@@ -56,9 +56,7 @@ class AmrdockDockingParams:
         max_vel_* / acc_lim_*: the base's limits (``Limits`` names; see :meth:`from_limits`).
         acc_scale: fraction of each acceleration limit the braking curve plans with
             (the rest is headroom for the rotating dock frame and the feedback).
-        delay_compensation: command latency plus actuator lag (s) the error is predicted over
-            (0.11: the base's 30 ms latency, 50 ms motor lag and ~30 ms chassis response;
-            chosen on ``bench docking`` seeds 100-109, 0.08 -> 0.11).
+        delay_compensation: command latency plus actuator lag (s) the error is predicted over.
         gain_xy / gain_yaw: linear gain (1/s) of the law near the contact.
         min_speed_xy / min_speed_yaw: least speed commanded until within precision
             (above the drive's deadband of about 3 mm/s and 0.3 deg/s).
@@ -75,7 +73,7 @@ class AmrdockDockingParams:
     acc_lim_y: float = field(default=0.5, metadata=rule(gt=0.0))
     acc_lim_theta: float = field(default=0.8, metadata=rule(gt=0.0))
     acc_scale: float = field(default=0.9, metadata=rule(gt=0.0, le=1.0))
-    delay_compensation: float = field(default=0.11, metadata=rule(ge=0.0, le=1.0))
+    delay_compensation: float = field(default=0.08, metadata=rule(ge=0.0, le=1.0))
     gain_xy: float = field(default=6.0, metadata=rule(gt=0.0))
     gain_yaw: float = field(default=6.0, metadata=rule(gt=0.0))
     min_speed_xy: float = field(default=0.005, metadata=rule(ge=0.0))

@@ -45,3 +45,10 @@ controller_server:
 localization_monitor:
   ros__parameters:
     enabled: true
+docking_server:
+  ros__parameters:
+    amrdock:
+      # the realistic base (scenario noise.base): 30 ms command latency + 50 ms motor lag + ~30 ms
+      # chassis response; chosen on bench docking seeds 100-109 (0.08, the default, overshoots by
+      # up to 1.5 mm there). The default stays matched to the ideal plant.
+      delay_compensation: 0.11
