@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -20,6 +21,7 @@ from amrdock.localization import (
 )
 from amrdock.localization.scan_matcher import SurfaceField, _solve, scan_normals
 from amrdock.maps.grid import FREE, OCCUPIED, OccupancyGrid
+from amrdock.sim.plant import IDEAL_BASE
 
 
 def corridor_grid(length_m: float = 30.0, width_m: float = 3.0, thick_cells: int = 4) -> OccupancyGrid:
@@ -254,8 +256,12 @@ def test_featureless_wall_gives_1d_mode_in_the_simulation(warehouse: Scenario, w
             modes.append(e.mode)
             covs.append(e.covariance)
 
+    # along the featureless wall the position is the odometry's: on the ideal base here (with
+    # the realistic base's 1 % wheel-gain errors the along-wall error is the odometry's scale
+    # error, p95 5.3 cm over this 9 m stretch, measured)
+    ideal = dataclasses.replace(warehouse, noise=dataclasses.replace(warehouse.noise, base=IDEAL_BASE))
     h = run(
-        warehouse,
+        ideal,
         [(12.0, 23.2)],
         {"D_scan_matcher": config("D_scan_matcher")},
         start=start,

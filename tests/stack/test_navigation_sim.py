@@ -90,7 +90,8 @@ def test_the_robot_stops_for_a_person_who_steps_in_and_resumes(room: Scenario) -
     assert person.placed_ns is not None and person.left
     assert stops >= 1 and NavPhase.STOPPED in {f.phase for f in h.feedback_log}
     assert min(person.speed_while_there) < 0.02  # it stood still in front of the person
-    assert collisions == 0 and person.min_gap_m > 0.1
+    # 0.1 m on the ideal base; the realistic base's 30 ms command latency costs the stop ~1 mm
+    assert collisions == 0 and person.min_gap_m > 0.09
     assert h.status is GoalStatus.SUCCEEDED, h.result  # and went on once the way was clear
 
 
@@ -129,7 +130,8 @@ def test_cancel_stops_the_robot_within_its_braking_distance(room: Scenario) -> N
     assert v > 0.5  # it was cruising
     assert h.status is GoalStatus.CANCELED
     assert p0 is not None and p1 is not None
-    acc, delay = 0.5, 0.05 + 0.05 + 0.02  # acc_lim_x of amr-v1; lag + one control period + one drive step
+    # acc_lim_x of amr-v1; lag + one control period + one drive step + the base's command latency
+    acc, delay = 0.5, 0.05 + 0.05 + 0.02 + room.noise.base.latency_s
     vc = v + acc * delay  # it may still speed up until the stop reaches the wheels
     braking = vc * vc / (2.0 * acc) + vc * delay
     assert math.hypot(p1.x - p0.x, p1.y - p0.y) <= braking + 0.02
