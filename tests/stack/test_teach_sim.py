@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from amrdock.config.scenario import Scenario, load_scenario
 from amrdock.description.robot import load_robot
@@ -113,9 +114,10 @@ def test_teach_in_cancels_a_camera_mount_error(mount_room: Scenario, tmp_path: P
     taught_file = tmp_path / "docks.taught.yaml"
     taught_file.write_text(taught_docks_yaml(TaughtDocks({mount_room.dock().id: t})))
     # the stack's parameters: amr-v1 with docking_server.taught_file
-    amr = (resources.files("amrdock") / "data" / "params" / "amr-v1.yaml").read_text()
+    amr = yaml.safe_load((resources.files("amrdock") / "data" / "params" / "amr-v1.yaml").read_text())
+    amr.setdefault("docking_server", {}).setdefault("ros__parameters", {})["taught_file"] = str(taught_file)
     params = tmp_path / "params.yaml"
-    params.write_text(f"{amr}\ndocking_server:\n  ros__parameters:\n    taught_file: {taught_file}\n")
+    params.write_text(yaml.safe_dump(amr))
     untaught = run_docking_trial(mount_room, method="amrdock", condition="mount_error", seed=3)
     taught = run_docking_trial(
         mount_room, method="amrdock", condition="mount_error", seed=3, params=str(params)
