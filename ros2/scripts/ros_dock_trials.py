@@ -1,7 +1,7 @@
 """Measure docking over ROS 2: ``amrdock ros sim`` + ``amrdock ros stack`` in two processes, N
 DockRobot / UndockRobot cycles from the staging pose, scored against ground truth.
 
-Run with the ROS venv (a measurement, not a test; figures go to notes/ros.md)::
+Run with the ROS venv (a measurement, not a test; figures: BENCHMARKS.md, benchmarks/notes/ros.md)::
 
     .venv-ros/bin/python ros2/scripts/ros_dock_trials.py --trials 3 --rate 0.25
 

@@ -86,7 +86,7 @@ class LocalizationMonitorParams:
     repeated every ``retry_s``.
     """
 
-    enabled: bool = False  # opt-in: see notes/health.md (false alarms with AMCL on thesis parameters)
+    enabled: bool = False  # the thesis had none; amr-v1.yaml turns it on (benchmarks/notes/health.md)
     inlier_distance_m: float = field(default=0.1, metadata=rule(gt=0.0, le=1.0))
     ok_fraction: float = field(default=0.6, metadata=rule(gt=0.0, le=1.0))
     degraded_fraction: float = field(default=0.5, metadata=rule(gt=0.0, le=1.0))

@@ -43,7 +43,7 @@ _GRID = 4  # output LUT steps per DN
 
 # The image formation matched to real photos (``amrdock bench corners``, condition ``dataset``:
 # OpenCV's ChArUco photos, opencv_edge's board-fit residual p50 0.36 px; in the sim with these
-# values 0.35 px, see notes/camera.md). Blur is what moves the edges (in linear light); noise
+# values 0.35 px, see benchmarks/notes/camera.md). Blur is what moves the edges (in linear light); noise
 # and JPEG add little to a fitted edge. Keys of ``noise.camera``.
 REAL_FORMATION: Mapping[str, float] = MappingProxyType(
     {

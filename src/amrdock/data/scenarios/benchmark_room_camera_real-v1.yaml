@@ -4,7 +4,7 @@
 # slightly wrong as a good checkerboard calibration is (focal length +0.3 %, principal point
 # 1.5 px off, distortion coefficients 10 % too strong; /camera/camera_info publishes it, the
 # renderer uses the truth) and the real image formation (amrdock.sim.image_formation.REAL_FORMATION,
-# matched to OpenCV's ChArUco photos by `amrdock bench corners`, see notes/camera.md):
+# matched to OpenCV's ChArUco photos by `amrdock bench corners`, see benchmarks/notes/camera.md):
 # blur in linear light, shot and read noise, sRGB-like transfer curve, JPEG 90, a rolling shutter. Poses are [x_m, y_m, yaw_deg]
 # in map (= simulator world) coordinates; the origin is the room's SW corner.
 id: benchmark_room_camera_real-v1
