@@ -3,6 +3,7 @@ or cut short by an exception, is a complete bag readable up to that moment."""
 
 from __future__ import annotations
 
+import math
 import os
 import signal
 import subprocess
@@ -18,6 +19,15 @@ from amrdock.messages import Twist, Vector3
 from amrdock.runtime.recorder import Recorder, bag_typestore
 from amrdock.sim.session import make_session
 from amrdock.sim.simulator import SimOptions
+
+
+def _cpu_s(pid: int) -> float:
+    """CPU time (user + system, s) the process ``pid`` has used so far (Linux ``/proc``)."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:  # it has ended
+        return math.inf
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def _read(bag: Path) -> dict[str, int]:
@@ -45,7 +55,12 @@ def test_a_signal_during_demo_record_leaves_a_readable_bag(
     deadline = time.monotonic() + 30.0
     while not bag.exists() and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.02)
-    time.sleep(1.0)  # mid-run: the stack is driving and the bag is filling
+    # mid-run: the stack is driving and the bag is filling. Wait for 1 s of the process's own CPU
+    # time (as much progress as 1 s of wall time on an idle machine), not wall time, which a
+    # loaded machine stretches
+    start_cpu, deadline = _cpu_s(proc.pid), time.monotonic() + 60.0
+    while _cpu_s(proc.pid) - start_cpu < 1.0 and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)
     assert proc.poll() is None, "the demo ended before the signal"
     proc.send_signal(getattr(signal, sig))
     _out, err = proc.communicate(timeout=30)
