@@ -30,6 +30,11 @@ def _cpu_s(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
+def _bag_bytes(bag: Path) -> int:
+    """Bytes of MCAP written so far in the bag directory ``bag``."""
+    return sum(f.stat().st_size for f in bag.glob("*.mcap")) if bag.is_dir() else 0
+
+
 def _read(bag: Path) -> dict[str, int]:
     """Messages per topic, read back (every message deserialized) by the standard reader."""
     counts: dict[str, int] = {}
@@ -55,11 +60,14 @@ def test_a_signal_during_demo_record_leaves_a_readable_bag(
     deadline = time.monotonic() + 30.0
     while not bag.exists() and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.02)
-    # mid-run: the stack is driving and the bag is filling. Wait for 1 s of the process's own CPU
-    # time (as much progress as 1 s of wall time on an idle machine), not wall time, which a
-    # loaded machine stretches
-    start_cpu, deadline = _cpu_s(proc.pid), time.monotonic() + 60.0
-    while _cpu_s(proc.pid) - start_cpu < 1.0 and proc.poll() is None and time.monotonic() < deadline:
+    # mid-run: the stack is driving and the bag is filling. Wait for the first chunk on disk (the
+    # writer closes one per MiB of messages) and then 0.5 s of the process's own CPU time: wall
+    # time is no measure of progress on a loaded machine or with a cold numba cache
+    deadline = time.monotonic() + 90.0
+    while _bag_bytes(bag) < 16_384 and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    start_cpu = _cpu_s(proc.pid)
+    while _cpu_s(proc.pid) - start_cpu < 0.5 and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.02)
     assert proc.poll() is None, "the demo ended before the signal"
     proc.send_signal(getattr(signal, sig))
